@@ -1,0 +1,234 @@
+"""The octant mesh: spectral elements on a cubed sphere.
+
+The flow u = G(x, -y, 0) and the reference sphere share the three mirror
+symmetries x -> -x, y -> -y, z -> -z, and so does every steady shape.  Only the
+octant x, y, z >= 0 is discretised; the other seven are images (see
+``stokes.py``).  The octant is covered by the quarter-faces of the +x, +y and +z
+faces of a cube projected onto the sphere (equiangular map), each split into
+``nsub x nsub`` quadrilateral elements carrying ``(order+1)^2`` GLL nodes.  The
+tip (+x), top (+y) and front (+z) points are element corners, where GLL nodes
+cluster.
+
+``tip`` >= 1 optionally moves nodes towards the +-x poles by the symmetric map
+X -> normalise(tip * X_x, X_y, X_z), which refines the pointed edges that
+develop at high Ca.  Nodes are material points: these are their positions on
+the reference (undeformed) sphere of radius 1.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .spectral import barycentric_weights, differentiation_matrix, gll
+
+# reflections of the eight octants: diagonal entries of R_sigma
+IMAGES = np.array(
+    [[sx, sy, sz] for sx in (1.0, -1.0) for sy in (1.0, -1.0) for sz in (1.0, -1.0)]
+)
+
+
+@dataclass(frozen=True)
+class Resolution:
+    """Discretisation of one octant: polynomial ``order``, ``nsub`` x ``nsub``
+    elements per quarter cube face, and the tip-clustering factor ``tip``."""
+
+    order: int = 12
+    nsub: int = 1
+    tip: float = 1.0
+
+    def __post_init__(self):
+        if not (isinstance(self.order, (int, np.integer)) and 4 <= self.order <= 40):
+            raise ValueError(f"resolution order must be an integer in [4, 40], got {self.order!r}")
+        if not (isinstance(self.nsub, (int, np.integer)) and 1 <= self.nsub <= 6):
+            raise ValueError(f"resolution nsub must be an integer in [1, 6], got {self.nsub!r}")
+        if not (np.isfinite(self.tip) and 1.0 <= self.tip <= 10.0):
+            raise ValueError(f"resolution tip factor must be in [1, 10], got {self.tip!r}")
+
+    @classmethod
+    def parse(cls, value) -> "Resolution":
+        """Accept a Resolution, an int order, a tuple (order, nsub[, tip]) or a
+        string 'order', 'order,nsub' or 'order,nsub,tip'."""
+        if isinstance(value, Resolution):
+            return value
+        if value is None:
+            return cls()
+        if isinstance(value, (int, np.integer)):
+            return cls(order=int(value))
+        if isinstance(value, str):
+            parts = [p for p in value.replace("x", ",").split(",") if p.strip()]
+            try:
+                nums = [float(p) for p in parts]
+            except ValueError as exc:
+                raise ValueError(f"cannot parse resolution {value!r}") from exc
+            value = tuple(nums)
+        if isinstance(value, (tuple, list)) and 1 <= len(value) <= 3:
+            order = int(value[0])
+            nsub = int(value[1]) if len(value) > 1 else 1
+            tip = float(value[2]) if len(value) > 2 else 1.0
+            if order != value[0] or nsub != (value[1] if len(value) > 1 else 1):
+                raise ValueError(f"order and nsub must be integers: {value!r}")
+            return cls(order, nsub, tip)
+        raise ValueError(f"cannot interpret resolution {value!r}")
+
+    def finer(self) -> "Resolution":
+        """The next finer resolution of the convergence study (order + 4)."""
+        return Resolution(self.order + 4, self.nsub, self.tip)
+
+    def as_tuple(self):
+        return (self.order, self.nsub, self.tip)
+
+
+@dataclass(frozen=True)
+class OctantMesh:
+    """Connectivity and reference positions of the octant's spectral elements."""
+
+    resolution: Resolution
+    xi: np.ndarray          # GLL nodes, (n,)
+    wq: np.ndarray          # GLL weights, (n,)
+    bw: np.ndarray          # barycentric weights of the GLL nodes
+    D: np.ndarray           # differentiation matrix (n, n)
+    conn: np.ndarray        # (E, n, n) global node index of element node (k, l)
+    X: np.ndarray           # (nn, 3) reference positions on the unit sphere
+    fixed: np.ndarray       # (nn, 3) bool: coordinate pinned to a symmetry plane
+    multiplicity: np.ndarray  # (nn,) number of octant elements sharing a node
+    face: np.ndarray        # (E,) which cube face (0: +x, 1: +y, 2: +z)
+    extra: dict = field(default_factory=dict, compare=False)
+
+    @property
+    def n(self) -> int:
+        return self.xi.shape[0]
+
+    @property
+    def n_elements(self) -> int:
+        return self.conn.shape[0]
+
+    @property
+    def n_nodes(self) -> int:
+        return self.X.shape[0]
+
+    @property
+    def free(self) -> np.ndarray:
+        """(nn, 3) bool mask of the unknown coordinates."""
+        return ~self.fixed
+
+    def gather(self, x: np.ndarray) -> np.ndarray:
+        """Nodal array (nn, k) -> element array (E, n, n, k)."""
+        return x[self.conn]
+
+    def node_of(self, which: str) -> int:
+        """Index of the node at the tip (+x), top (+y) or front (+z) point."""
+        axis = {"tip": 0, "x": 0, "top": 1, "y": 1, "front": 2, "z": 2}[which]
+        return int(np.argmax(self.X[:, axis]))
+
+
+def _face_point(face: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Equiangular cube-face point for quarter-face coordinates a, b in [0, 1]."""
+    ta = np.tan(0.25 * np.pi * a)
+    tb = np.tan(0.25 * np.pi * b)
+    one = np.ones_like(ta)
+    if face == 0:    # +x face: a along y, b along z
+        p = np.stack([one, ta, tb], axis=-1)
+    elif face == 1:  # +y face: a along x, b along z
+        p = np.stack([ta, one, tb], axis=-1)
+    else:            # +z face: a along x, b along y
+        p = np.stack([ta, tb, one], axis=-1)
+    return p
+
+
+def _to_sphere(p: np.ndarray, tip: float) -> np.ndarray:
+    p = p / np.linalg.norm(p, axis=-1, keepdims=True)
+    if tip != 1.0:
+        p = p * np.array([tip, 1.0, 1.0])
+        p = p / np.linalg.norm(p, axis=-1, keepdims=True)
+    return p
+
+
+def build_mesh(resolution=None) -> OctantMesh:
+    """Build the octant mesh for a :class:`Resolution` (or anything it parses)."""
+    res = Resolution.parse(resolution)
+    xi, wq = gll(res.order)
+    n = xi.size
+    D = differentiation_matrix(res.order)
+    m = res.nsub
+    t = 0.5 * (xi + 1.0)
+    elems = []
+    faces = []
+    for face in range(3):
+        for i in range(m):
+            for j in range(m):
+                a = (i + t)[:, None] / m * np.ones((1, n))
+                b = (j + t)[None, :] / m * np.ones((n, 1))
+                P = _to_sphere(_face_point(face, a, b), res.tip)
+                # orient so that t_xi x t_eta points outwards
+                txi = np.einsum("ik,kjc->ijc", D, P)
+                teta = np.einsum("jk,ikc->ijc", D, P)
+                c = n // 2
+                if np.dot(np.cross(txi[c, c], teta[c, c]), P[c, c]) < 0:
+                    P = P.transpose(1, 0, 2).copy()
+                elems.append(P)
+                faces.append(face)
+    E = len(elems)
+    pts = np.concatenate([e.reshape(-1, 3) for e in elems])
+    # snap exact zeros on symmetry planes (tan(0) = 0 exactly, so they are exact)
+    key = np.round(pts * 1e9).astype(np.int64)
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    # renumber in order of first appearance for locality
+    order = np.argsort(first)
+    rank = np.empty_like(order)
+    rank[order] = np.arange(order.size)
+    gid = rank[inverse]
+    X = pts[first[order]]
+    conn = gid.reshape(E, n, n)
+    fixed = np.abs(X) < 1e-12
+    X = np.where(fixed, 0.0, X)
+    mult = np.zeros(X.shape[0], dtype=np.int64)
+    for e in range(E):
+        np.add.at(mult, np.unique(conn[e]), 1)
+    return OctantMesh(
+        resolution=res,
+        xi=np.asarray(xi),
+        wq=np.asarray(wq),
+        bw=barycentric_weights(np.asarray(xi)),
+        D=np.asarray(D),
+        conn=conn,
+        X=X,
+        fixed=fixed,
+        multiplicity=mult,
+        face=np.array(faces),
+    )
+
+
+def unfold(mesh: OctantMesh, x: np.ndarray | None = None):
+    """The whole closed surface as one mesh without symmetry: the octant's
+    elements and their seven mirror images (axes swapped where a reflection
+    reverses orientation), shared nodes merged.  Returns (mesh, positions,
+    index) with ``index[s, i]`` the full-mesh node of octant node i in image s.
+    Used to check the symmetry folding and to export shapes."""
+    x = mesh.X if x is None else x
+    E, n = mesh.n_elements, mesh.n
+    pts, ref, conns, faces = [], [], [], []
+    for s, R in enumerate(IMAGES):
+        c = mesh.conn + s * mesh.n_nodes
+        if np.prod(R) < 0:
+            c = c.transpose(0, 2, 1)
+        conns.append(c)
+        pts.append(x * R)
+        ref.append(mesh.X * R)
+        faces.append(mesh.face)
+    pts = np.concatenate(pts)
+    ref = np.concatenate(ref)
+    key = np.round(ref * 1e9).astype(np.int64)
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    conn = inverse[np.concatenate(conns)]
+    mult = np.zeros(first.size, dtype=np.int64)
+    for e in range(conn.shape[0]):
+        np.add.at(mult, np.unique(conn[e]), 1)
+    full = OctantMesh(
+        resolution=mesh.resolution, xi=mesh.xi, wq=mesh.wq, bw=mesh.bw, D=mesh.D,
+        conn=conn, X=ref[first], fixed=np.zeros((first.size, 3), dtype=bool),
+        multiplicity=mult, face=np.concatenate(faces),
+    )
+    return full, pts[first], inverse.reshape(8, mesh.n_nodes)

@@ -1,0 +1,366 @@
+"""Steady states: Newton-Krylov solution of u(x) = 0 with the volume fixed.
+
+A steady shape is one at which every material point of the membrane is at
+rest (eq. 2.2 with dx/dt = 0).  With lambda = 1 the velocity is
+
+    u(x) = Ca (x, -y, 0) - (1/8pi) A[x] Delta f[x]        (eq. 2.1, units a, Gs, mu)
+
+and because steady states do not depend on the viscosity ratio (no flow inside
+a steady capsule in this flow, §2 of the paper), lambda = 1 loses nothing.  A
+uniform pressure jump produces no flow, so the enclosed volume is not fixed by
+u = 0: it is imposed explicitly, with a Lagrange multiplier m (a uniform normal
+velocity) that closes the system
+
+    R(x, m) = [u(x) + m n(x);  (V(x) - V0)/V0] = 0.
+
+Newton steps are solved by GMRES with Jacobian-vector products by finite
+differences of R (one operator assembly each) and a dense preconditioner
+P = Ca E - A K / 8pi, K the exact (complex-step) membrane stiffness.  P misses
+only the shape derivative of the Stokes operator, so GMRES needs few iterations.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse.linalg as spla
+
+from .. import __version__
+from .geometry import OctantMesh, Resolution, build_mesh
+from .kernels import project_to_element
+from .membrane import check_law
+from .state import State
+from .stokes import plan_single_layer, single_layer_matrix
+from .surface import (Reference, area_volume, element_geometry, membrane_stiffness,
+                      membrane_traction, nodal_normals, volume_gradient, tangents)
+
+V0 = 4.0 * np.pi / 3.0
+EXTENSION = np.array([1.0, -1.0, 0.0])
+
+
+class SolverError(RuntimeError):
+    """Raised by the CLI when a solve fails."""
+
+
+@dataclass
+class Problem:
+    """Everything fixed during a solve: mesh, reference metric, law."""
+
+    mesh: OctantMesh
+    ref: Reference
+    law: str
+    C: float
+    Ca: float
+    prestretch: float = 1.0
+
+    @classmethod
+    def make(cls, law, C, Ca, resolution) -> "Problem":
+        law, C = check_law(law, C)
+        Ca = float(Ca)
+        if not np.isfinite(Ca) or Ca < 0:
+            raise ValueError(f"capillary number Ca must be finite and >= 0, got {Ca}")
+        mesh = build_mesh(resolution)
+        return cls(mesh, Reference.of(mesh), law, C, Ca)
+
+    def with_(self, Ca=None, prestretch=None) -> "Problem":
+        """The same problem at another Ca, or with the membrane's reference
+        sphere shrunk by 1/prestretch (an isotropic pre-tension, used only as
+        a homotopy to reach tensed states without crossing compressed ones)."""
+        ps = self.prestretch if prestretch is None else float(prestretch)
+        ref = self.ref if ps == self.prestretch else Reference.of(self.mesh, self.mesh.X / ps)
+        return Problem(self.mesh, ref, self.law, self.C,
+                       self.Ca if Ca is None else float(Ca), ps)
+
+    # -- evaluation -----------------------------------------------------
+    def traction(self, x):
+        return membrane_traction(self.mesh, self.ref, x, self.law, self.C)
+
+    def velocity(self, x, plan=None, A=None):
+        """Membrane velocity u(x) at every octant node (nn, 3)."""
+        if A is None:
+            A = single_layer_matrix(self.mesh, x, plan)
+        f = self.traction(x)
+        return self.Ca * x * EXTENSION - (A @ f.ravel()).reshape(-1, 3) / (8.0 * np.pi)
+
+
+def velocity(law, C, Ca, x, resolution=None):
+    """Membrane velocity of the shape ``x`` (octant nodes) - for checks."""
+    prob = Problem.make(law, C, Ca, resolution)
+    return prob.velocity(np.asarray(x, dtype=float))
+
+
+def _fold_check(prob: Problem, x) -> str | None:
+    """Reason string if the shape is not admissible (folded elements, NaN)."""
+    if not np.all(np.isfinite(x)):
+        return "non-finite node positions"
+    _, _, _, _, J = element_geometry(prob.mesh, x)
+    ratio = J / prob.ref.sqrtG
+    if ratio.min() <= 1e-3:
+        return f"element folding (min area ratio {ratio.min():.2e})"
+    _, t_eta = tangents(prob.mesh, prob.mesh.gather(x))
+    return None
+
+
+class _Newton:
+    def __init__(self, prob: Problem, x0, tol, vol_tol, max_newton, gmres_tol, verbose):
+        self.p = prob
+        self.mesh = prob.mesh
+        self.free = prob.mesh.free.ravel()
+        self.nf = int(self.free.sum())
+        self.x = np.array(x0, dtype=float)
+        self.m = 0.0
+        self.tol = tol
+        self.vol_tol = vol_tol
+        self.max_newton = max_newton
+        self.gmres_tol = gmres_tol
+        self.verbose = verbose
+        self.n_gmres = 0
+        self.history = []
+
+    # packing -------------------------------------------------------------
+    def pack(self, x, m):
+        return np.concatenate([x.ravel()[self.free], [m]])
+
+    def unpack(self, z):
+        x = np.zeros(self.mesh.n_nodes * 3)
+        x[self.free] = z[:-1]
+        return x.reshape(-1, 3), float(z[-1])
+
+    def residual(self, z, plan):
+        x, m = self.unpack(z)
+        A = single_layer_matrix(self.mesh, x, plan)
+        f = self.p.traction(x)
+        u = self.p.Ca * x * EXTENSION - (A @ f.ravel()).reshape(-1, 3) / (8.0 * np.pi)
+        _, _, _, nrm, _ = element_geometry(self.mesh, x)
+        nu = nodal_normals(self.mesh, nrm)
+        _, vol = area_volume(self.mesh, x)
+        scale = max(self.p.Ca, 1e-12)
+        R = np.concatenate([(u + m * nu).ravel()[self.free] / scale, [(vol - V0) / V0]])
+        return R, dict(u=u, A=A, f=f, nu=nu, vol=vol)
+
+    def preconditioner(self, x, A, nu):
+        p = self.p
+        K = membrane_stiffness(self.mesh, p.ref, x, p.law, p.C)
+        fr = self.free
+        AK = (K.T @ A.T).T  # dense (3nn, 3nn)
+        J = -AK[np.ix_(fr, fr)] / (8.0 * np.pi)
+        J[np.diag_indices_from(J)] += p.Ca * np.tile(EXTENSION, self.mesh.n_nodes)[fr]
+        scale = max(p.Ca, 1e-12)
+        P = np.zeros((self.nf + 1, self.nf + 1))
+        P[:-1, :-1] = J / scale
+        P[:-1, -1] = nu.ravel()[fr] / scale
+        P[-1, :-1] = volume_gradient(self.mesh, x).ravel()[fr] / V0
+        return sla.lu_factor(P, check_finite=False)
+
+    def run(self):
+        z = self.pack(self.x, self.m)
+        reason = "maximum Newton iterations reached"
+        converged = False
+        it = 0
+        info = None
+        for it in range(self.max_newton + 1):
+            x, _ = self.unpack(z)
+            bad = _fold_check(self.p, x)
+            if bad:
+                reason = bad
+                break
+            plan = plan_single_layer(self.mesh, x)
+            R, info = self.residual(z, plan)
+            if not np.all(np.isfinite(R)):
+                reason = "non-finite residual"
+                break
+            umax = float(np.abs(info["u"]).max()) / max(self.p.Ca, 1e-12)
+            verr = abs(info["vol"] - V0) / V0
+            self.history.append(umax)
+            if self.verbose:
+                print(f"  newton {it}: max|u|/Ca={umax:.3e} dV/V={verr:.1e} m={z[-1]:.2e} "
+                      f"gmres={self.n_gmres}")
+            if umax <= self.tol and verr <= self.vol_tol:
+                converged = True
+                reason = "converged"
+                break
+            if it == self.max_newton:
+                break
+            lu = self.preconditioner(x, info["A"], info["nu"])
+            Rn = np.linalg.norm(R)
+
+            def jv(v, z=z, R=R, plan=plan):
+                nv = np.linalg.norm(v)
+                if nv == 0:
+                    return np.zeros_like(v)
+                eps = 1e-7 * (1.0 + np.linalg.norm(z)) / nv
+                return (self.residual(z + eps * v, plan)[0] - R) / eps
+
+            Jop = spla.LinearOperator((z.size, z.size), matvec=jv)
+            Mop = spla.LinearOperator((z.size, z.size),
+                                      matvec=lambda r: sla.lu_solve(lu, r, check_finite=False))
+            count = [0]
+
+            def cb(_):
+                count[0] += 1
+
+            rtol = self.gmres_tol
+            dz, _ = spla.gmres(Jop, -R, M=Mop, rtol=max(rtol, 1e-10), atol=0.0, restart=40,
+                               maxiter=3, callback=cb, callback_type="pr_norm")
+            self.n_gmres += count[0]
+            # backtracking line search on ||R||
+            alpha = 1.0
+            accepted = False
+            for _ in range(8):
+                zt = z + alpha * dz
+                xt, _ = self.unpack(zt)
+                if _fold_check(self.p, xt) is None:
+                    Rt, _ = self.residual(zt, plan)
+                    if np.all(np.isfinite(Rt)) and np.linalg.norm(Rt) < (1 - 1e-4 * alpha) * Rn:
+                        accepted = True
+                        break
+                alpha *= 0.5
+            if not accepted:
+                reason = "line search failed (no descent: no steady state nearby?)"
+                z = z  # keep last iterate
+                break
+            if self.verbose:
+                lin = np.linalg.norm(Jop.matvec(dz) + R) / Rn
+                print(f"    gmres its={count[0]} lin.res={lin:.1e} alpha={alpha:g} "
+                      f"|dz|={np.abs(dz).max():.2e}")
+            z = zt
+        x, m = self.unpack(z)
+        self.x, self.m = x, m
+        if info is None:
+            return x, m, converged, reason, np.nan, np.nan, it
+        umax = self.history[-1] if self.history else np.nan
+        verr = abs(info["vol"] - V0) / V0
+        return x, m, converged, reason, umax, verr, it
+
+
+def resample(state: State, resolution) -> np.ndarray:
+    """Interpolate a state's displacement field onto the reference nodes of
+    another resolution (for continuation across resolutions)."""
+    old = state.mesh
+    new = build_mesh(resolution)
+    Xe = np.ascontiguousarray(old.gather(old.X))
+    T1, T2 = tangents(old, Xe)
+    T1 = np.ascontiguousarray(T1)
+    T2 = np.ascontiguousarray(T2)
+    De = old.gather(state.x - old.X)
+    from .spectral import lagrange_matrix
+    out = np.empty_like(new.X)
+    for i, P in enumerate(new.X):
+        best = None
+        for e in range(old.n_elements):
+            d0 = np.linalg.norm(Xe[e] - P, axis=-1)
+            k, l = np.unravel_index(np.argmin(d0), d0.shape)
+            if best is not None and d0[k, l] > best[0] + 0.5:
+                continue
+            s, t, d = project_to_element(Xe[e], T1[e], T2[e], old.xi, old.bw, P,
+                                         old.xi[k], old.xi[l])
+            if best is None or d < best[0]:
+                best = (d, e, s, t)
+        _, e, s, t = best
+        Ls = lagrange_matrix(old.xi, [s])[0]
+        Lt = lagrange_matrix(old.xi, [t])[0]
+        out[i] = P + np.einsum("k,l,klc->c", Ls, Lt, De[e])
+    return np.where(new.fixed, 0.0, out)
+
+
+def _march(make, x_start, p_start, p_target, first_step, max_step, tol, vol_tol,
+           max_newton, gmres_tol, verbose, label="Ca"):
+    """Adaptive natural-parameter continuation of steady states in a scalar
+    parameter p (Ca, or the homotopy pre-stretch) from p_start to p_target,
+    ``make(p)`` giving the Problem.  Secant predictor; the step doubles after a
+    success and is halved after a failure (down to 1/64 of the first).
+    Returns (x, m, converged, reason, umax, verr, newton_its, gmres_its, history)."""
+    x, par = x_start, p_start
+    xp = parp = None
+    step = min(first_step, abs(p_target - p_start)) or 1.0
+    min_step = step / 64.0
+    tot_it = tot_gm = 0
+    hist: list = []
+    direction = np.sign(p_target - p_start) or 1.0
+    while True:
+        p_k = par + direction * step
+        if direction * (p_k - p_target) > -1e-12 * max(1.0, abs(p_target)):
+            p_k = p_target
+        guess = x
+        if xp is not None and par != parp:
+            guess = x + (x - xp) * (p_k - par) / (par - parp)
+        if verbose:
+            print(f" {label} = {p_k:.6g} (step {step:.3g})")
+        nw = _Newton(make(p_k), guess, tol, vol_tol, max_newton, gmres_tol, verbose)
+        xn, m, conv, reason, umax, verr, it = nw.run()
+        tot_it += it
+        tot_gm += nw.n_gmres
+        hist += nw.history
+        last = (xn, m, conv, reason, umax, verr)
+        if conv:
+            xp, parp = x, par
+            x, par = xn, p_k
+            if p_k == p_target:
+                return (*last, tot_it, tot_gm, hist)
+            step = min(2.0 * step, max_step)
+        else:
+            step *= 0.5
+            if step < min_step:
+                reason = f"{reason} (continuation in {label} stalled at {par:.6g}; no " \
+                         f"steady state found at {p_k:.6g})"
+                return (xn, m, False, reason, umax, verr, tot_it, tot_gm, hist)
+
+
+def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,
+          initial: State | None = None, tol: float = 1e-6, vol_tol: float = 1e-6,
+          max_newton: int = 12, gmres_tol: float = 1e-3, ca_step: float = 0.5,
+          prestretch: float = 1.1, direct_ca: float = 0.02, verbose: bool = False) -> State:
+    """Steady state of a capsule (law, C) in planar extension at capillary
+    number Ca = mu G a / Gs.
+
+    ``initial``: a neighbouring steady state (other Ca, same law and C; any
+    resolution) to start from.  Without it the solve starts from the sphere and
+    climbs in Ca by adaptive continuation (first step 0.02, at most
+    ``ca_step``): a Newton step taken directly from the unstressed sphere at
+    moderate Ca is dominated by the nearly isometric (bending-free) normal
+    modes, whereas every tensed steady state on the branch is well
+    conditioned.  Converged when max|u| <= tol * G a and |V/V0 - 1| <= vol_tol.
+    A failed solve is returned with ``converged=False`` and a ``reason``.
+    """
+    t0 = time.perf_counter()
+    res = Resolution.parse(resolution if resolution is not None else
+                           (initial.resolution if initial is not None else None))
+    prob = Problem.make(law, C, Ca, res)
+    if initial is not None:
+        if not isinstance(initial, State):
+            raise TypeError("initial must be a capscale State")
+        if not initial.converged:
+            raise ValueError("initial state did not converge: " + initial.reason)
+        x0 = initial.x if initial.resolution == res else resample(initial, res)
+        if initial.law != prob.law or initial.C != prob.C:
+            # a neighbouring law/C: one Newton solve from that shape
+            start, first = initial.Ca, abs(prob.Ca - initial.Ca) or 1.0
+        else:
+            start, first = initial.Ca, max(abs(prob.Ca - initial.Ca), 1e-12)
+    else:
+        x0 = prob.mesh.X.copy()
+        start, first = 0.0, 0.02
+    args = (tol, vol_tol, max_newton, gmres_tol, verbose)
+    if prob.Ca == start and initial is None:
+        out = (x0, 0.0, True, "converged", 0.0,
+               abs(area_volume(prob.mesh, x0)[1] - V0) / V0, 0, 0, [])
+    elif initial is None and prob.Ca > direct_ca and prestretch > 1.0:
+        # homotopy: pre-tensed membrane from Ca = 0 to Ca, then release the
+        # pre-stretch; avoids the compressed (wrinkling-prone) low-Ca states
+        pre = prob.with_(prestretch=prestretch)
+        out = _march(lambda c: pre.with_(Ca=c), x0, 0.0, prob.Ca, 0.1, ca_step, *args)
+        if out[2]:
+            n_it, n_gm, h0 = out[6], out[7], out[8]
+            out = _march(lambda a: prob.with_(prestretch=a), out[0], prestretch, 1.0,
+                         prestretch - 1.0, prestretch - 1.0, *args, label="prestretch")
+            out = (*out[:6], out[6] + n_it, out[7] + n_gm, h0 + out[8])
+    else:
+        out = _march(lambda c: prob.with_(Ca=c), x0, start, prob.Ca, first, ca_step, *args)
+    xn, m, conv, reason, umax, verr, its, gm, hist = out
+    return State(law=prob.law, C=prob.C, Ca=prob.Ca, resolution=res, x=xn, converged=conv,
+                 reason=reason, residual=float(umax), volume_error=float(verr),
+                 iterations=its, linear_iterations=gm,
+                 wall_time=time.perf_counter() - t0, version=__version__, multiplier=m,
+                 history=hist)

@@ -1,0 +1,93 @@
+"""The single-layer Stokes operator on the imaged octant surface.
+
+For viscosity ratio lambda = 1 the boundary integral equation (2.1) reduces to
+
+    u(x0) = u_inf(x0) - 1/(8 pi mu) int_S  S(x0 - x) . Delta f(x) dS(x),
+
+(the double layer drops out).  The integral is discretised by collocation at
+the GLL nodes with the traction interpolated on each element:
+
+* far pairs (target farther than ``near`` element diameters): the element's
+  own GLL rule;
+* the target's own elements (singular) and near elements: a polar/Duffy
+  split of the parameter square at the target or at its closest point, with a
+  sinh-graded radial rule for near targets (kernels.polar_element_integral).
+
+The operator is assembled as a dense matrix A with u_int = A f; the seven image
+octants are folded into it, so A maps octant tractions to octant velocities.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .geometry import IMAGES, OctantMesh
+from .kernels import classify_pairs, far_field_matrix, near_field_matrix
+from .spectral import gauss
+from .surface import tangents
+
+
+@dataclass
+class SingleLayerPlan:
+    """Which (target, image, element) pairs need special quadrature."""
+
+    excl: np.ndarray     # (nt, 8, E) bool
+    rows: np.ndarray     # (m, 6): t, image, element, xi0, eta0, distance
+    offsets: np.ndarray  # (nt + 1,) CSR offsets of rows by target
+    near: float
+    q: int
+
+    @property
+    def n_special(self) -> int:
+        return self.rows.shape[0]
+
+
+def _element_fields(mesh: OctantMesh, x: np.ndarray):
+    xe = np.ascontiguousarray(mesh.gather(x))
+    t1, t2 = tangents(mesh, xe)
+    J = np.linalg.norm(np.cross(t1, t2), axis=-1)
+    return xe, np.ascontiguousarray(t1), np.ascontiguousarray(t2), np.ascontiguousarray(J)
+
+
+def default_quadrature_order(mesh: OctantMesh) -> int:
+    return mesh.n + 6
+
+
+def plan_single_layer(mesh: OctantMesh, x: np.ndarray, near: float = 1.0,
+                      q: int | None = None, images: np.ndarray = IMAGES) -> SingleLayerPlan:
+    """Classify all target-element pairs for the current shape ``x``."""
+    xe, t1, t2, _ = _element_fields(mesh, x)
+    excl, rows = classify_pairs(np.ascontiguousarray(x), xe, t1, t2, mesh.conn,
+                                mesh.fixed, images, mesh.xi, mesh.bw, float(near))
+    order = np.argsort(rows[:, 0], kind="stable")
+    rows = rows[order]
+    counts = np.bincount(rows[:, 0].astype(np.int64), minlength=x.shape[0])
+    offsets = np.concatenate(([0], np.cumsum(counts))).astype(np.int64)
+    return SingleLayerPlan(excl, np.ascontiguousarray(rows), offsets, float(near),
+                           int(q or default_quadrature_order(mesh)))
+
+
+def single_layer_matrix(mesh: OctantMesh, x: np.ndarray,
+                        plan: SingleLayerPlan | None = None,
+                        images: np.ndarray = IMAGES) -> np.ndarray:
+    """Dense matrix A (3 nn, 3 nn) with (A f)_t = int_S S(x_t - x) f(x) dS over
+    the whole surface (the octant's elements and their ``images``)."""
+    if plan is None:
+        plan = plan_single_layer(mesh, x, images=images)
+    x = np.ascontiguousarray(x, dtype=float)
+    xe, t1, t2, J = _element_fields(mesh, x)
+    nn = mesh.n_nodes
+    A = np.zeros((nn, 3, nn, 3))
+    far_field_matrix(x, xe, J, mesh.conn, mesh.wq, plan.excl, images, A)
+    gr, wr = gauss(plan.q)
+    near_field_matrix(x, xe, t1, t2, mesh.conn, mesh.xi, mesh.bw, plan.rows, plan.offsets,
+                      images, np.asarray(gr), np.asarray(wr), np.asarray(gr), np.asarray(wr), A)
+    return A.reshape(3 * nn, 3 * nn)
+
+
+def single_layer(mesh: OctantMesh, x: np.ndarray, f: np.ndarray,
+                 plan: SingleLayerPlan | None = None, images: np.ndarray = IMAGES) -> np.ndarray:
+    """int_S S(x_t - x) . f(x) dS at every node, shape (nn, 3)."""
+    A = single_layer_matrix(mesh, x, plan, images)
+    return (A @ np.asarray(f, dtype=float).reshape(-1)).reshape(-1, 3)

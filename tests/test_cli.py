@@ -1,0 +1,42 @@
+import json
+import subprocess
+import sys
+
+import pytest
+
+from capscale.cli import main
+
+
+def test_solve_json_and_state_file(tmp_path, capsys):
+    out = tmp_path / "st.npz"
+    rc = main(["solve", "--law", "skalak", "--C", "1", "--Ca", "0.3", "--resolution", "6",
+               "--out", str(out), "--json"])
+    assert rc == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["status"] == "converged" and s["Lc_nodes"] > 1.1 and out.exists()
+    rc = main(["solve", "--Ca", "0.4", "--from", str(out)])
+    assert rc == 0
+    assert "converged" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv", [
+    ["solve", "--C", "-2", "--Ca", "1", "--resolution", "6"],
+    ["solve", "--Ca", "abc"],
+    ["solve", "--Ca", "1", "--resolution", "3"],
+    ["solve", "--Ca", "1", "--law", "rubber"],
+    ["solve", "--Ca", "1", "--from", "/nonexistent.npz"],
+])
+def test_bad_arguments_one_line_error(argv):
+    p = subprocess.run([sys.executable, "-m", "capscale.cli", *argv], capture_output=True,
+                       text=True)
+    assert p.returncode != 0
+    assert "Traceback" not in p.stderr
+    assert "error:" in p.stderr.strip().splitlines()[-1]  # one error line at the end
+
+
+def test_not_a_state_file(tmp_path):
+    bad = tmp_path / "bad.npz"
+    bad.write_text("hello")
+    p = subprocess.run([sys.executable, "-m", "capscale.cli", "solve", "--Ca", "1",
+                        "--from", str(bad)], capture_output=True, text=True)
+    assert p.returncode == 2 and "not a capscale state" in p.stderr

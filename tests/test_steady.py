@@ -1,0 +1,69 @@
+"""The steady-state driver: convergence, conservation, provenance, failures."""
+import json
+
+import numpy as np
+import pytest
+
+import capscale
+from capscale.solver.steady import Problem
+
+
+@pytest.fixture(scope="module")
+def state_c1():
+    return capscale.solve("skalak", 1.0, 0.5, resolution=8)
+
+
+def test_converged_state_is_at_rest(state_c1):
+    st = state_c1
+    assert st.converged and st.residual <= 1e-6 and st.volume_error <= 1e-6
+    # recompute the velocity independently of the driver
+    u = capscale.velocity("skalak", 1.0, 0.5, st.x, resolution=8)
+    assert np.abs(u).max() <= 2e-6 * 0.5
+    Lc, Sc, Wc = st.extents()
+    assert Lc > 1.3 and Sc < 0.8 and Lc * Sc * Wc == pytest.approx(1.0, rel=0.3)
+
+
+def test_provenance_and_roundtrip(state_c1, tmp_path):
+    st = state_c1
+    s = st.summary()
+    for key in ("law", "C", "Ca", "resolution", "residual", "volume_error", "version",
+                "wall_time", "iterations"):
+        assert key in s
+    json.dumps(s)
+    p = st.save(tmp_path / "s.npz")
+    back = capscale.load(p)
+    assert np.array_equal(back.x, st.x) and back.Ca == st.Ca and back.resolution == st.resolution
+    vtk = st.to_vtk(tmp_path / "s.vtu")
+    import meshio
+    m = meshio.read(vtk)
+    assert m.points.shape[0] > 8 * 0.8 * st.x.shape[0]
+
+
+def test_continuation_is_cheaper_than_from_sphere(state_c1):
+    from_sphere = capscale.solve("skalak", 1.0, 0.75, resolution=8)
+    cont = capscale.solve("skalak", 1.0, 0.75, resolution=8, initial=state_c1)
+    assert cont.converged and from_sphere.converged
+    assert np.abs(cont.x - from_sphere.x).max() < 1e-5
+    work = lambda s: s.iterations + s.linear_iterations  # velocity evaluations  # noqa: E731
+    assert work(cont) < 0.5 * work(from_sphere)
+
+
+def test_failure_is_reported_not_hidden():
+    st = capscale.solve("skalak", 1.0, 0.5, resolution=6, max_newton=1, prestretch=1.0)
+    assert not st.converged and st.reason and st.status == "failed"
+
+
+@pytest.mark.parametrize("kwargs,match", [
+    (dict(law="skalak", C=-0.7, Ca=1.0), "-0.5"),
+    (dict(law="foo", C=1.0, Ca=1.0), "unknown membrane law"),
+    (dict(law="skalak", C=1.0, Ca=-1.0), "Ca"),
+    (dict(law="skalak", C=1.0, Ca=float("nan")), "Ca"),
+])
+def test_bad_parameters_raise(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        Problem.make(resolution=6, **kwargs)
+
+
+def test_zero_ca_is_the_sphere():
+    st = capscale.solve("skalak", 1.0, 0.0, resolution=6)
+    assert st.converged and np.allclose(np.abs(st.x).max(axis=0), 1.0)
