@@ -9,12 +9,12 @@ from capscale.cli import main
 
 def test_solve_json_and_state_file(tmp_path, capsys):
     out = tmp_path / "st.npz"
-    rc = main(["solve", "--law", "skalak", "--C", "1", "--Ca", "0.3", "--resolution", "6",
+    rc = main(["solve", "--law", "skalak", "--C", "1", "--Ca", "0.5", "--resolution", "8",
                "--out", str(out), "--json"])
     assert rc == 0
     s = json.loads(capsys.readouterr().out)
     assert s["status"] == "converged" and s["Lc_nodes"] > 1.1 and out.exists()
-    rc = main(["solve", "--Ca", "0.4", "--from", str(out)])
+    rc = main(["solve", "--Ca", "0.6", "--from", str(out)])
     assert rc == 0
     assert "converged" in capsys.readouterr().out
 

@@ -115,12 +115,15 @@ def project_to_element(xe, t1e, t2e, xn, bw, p, s0, t0):
 
 
 @njit(cache=True)
-def classify_pairs(x, xe, t1e, t2e, conn, fixed, images, xn, bw, near):
-    """For every (target node, image, element) decide: far (GLL), singular
-    (target is a node of the image element) or near (closer than near * h_e).
+def classify_pairs(x, xe, t1e, t2e, conn, fixed, images, xn, bw, near, polar):
+    """For every (target node, image, element) decide the quadrature tier:
+    far (GLL, not listed), singular (target is a node of the image element:
+    tier 0), near (closest point closer than ``polar`` * h_e: polar rule,
+    tier 1) or intermediate (closer than ``near`` * h_e: upsampled Gauss rule,
+    tier 2), h_e the element diameter.
 
     Returns excl (nt, 8, E) bool and a pair table rows
-    (t, s, e, xi0, eta0, d) for the singular/near pairs, sorted by target.
+    (t, s, e, xi0, eta0, d, tier) for the listed pairs.
     """
     nt = x.shape[0]
     E = xe.shape[0]
@@ -129,7 +132,7 @@ def classify_pairs(x, xe, t1e, t2e, conn, fixed, images, xn, bw, near):
     ns = images.shape[0]
     excl = np.zeros((nt, ns, E), dtype=np.bool_)
     cap = nt * 8
-    rows = np.empty((cap, 6))
+    rows = np.empty((cap, 7))
     m = 0
     p = np.empty(3)
     for t in range(nt):
@@ -149,6 +152,7 @@ def classify_pairs(x, xe, t1e, t2e, conn, fixed, images, xn, bw, near):
                             if conn[e, k, l] == t:
                                 kk = k
                                 ll = l
+                tier = 0
                 if kk >= 0:
                     s0 = xn[kk]
                     t0 = xn[ll]
@@ -169,10 +173,13 @@ def classify_pairs(x, xe, t1e, t2e, conn, fixed, images, xn, bw, near):
                         continue
                     s0, t0, dist = project_to_element(xe[e], t1e[e], t2e[e], xn, bw, p,
                                                       xn[kk], xn[ll])
+                    if dist > near * h[e]:
+                        continue
+                    tier = 1 if dist < polar * h[e] else 2
                 excl[t, s, e] = True
                 if m == cap:
                     cap *= 2
-                    nr = np.empty((cap, 6))
+                    nr = np.empty((cap, 7))
                     nr[:m] = rows[:m]
                     rows = nr
                 rows[m, 0] = t
@@ -181,6 +188,7 @@ def classify_pairs(x, xe, t1e, t2e, conn, fixed, images, xn, bw, near):
                 rows[m, 3] = s0
                 rows[m, 4] = t0
                 rows[m, 5] = dist
+                rows[m, 6] = tier
                 m += 1
     return excl, rows[:m].copy()
 
@@ -384,10 +392,40 @@ def polar_element_integral(xe, t1e, t2e, xn, bw, s0, t0, dist, p, gr, wr, ga, wa
                 tha = thb
 
 
+@njit(cache=True)
+def upsampled_element_integral(Xq, Wq, Lq, p, M):
+    """M[k, l, :, :] += sum_pq S(p - X_pq) W_pq L[p, k] L[q, l]: a tensor Gauss
+    rule on the element, with geometry and weights pre-interpolated."""
+    q = Xq.shape[0]
+    n = Lq.shape[1]
+    H = np.zeros((q, n, 3, 3))
+    blk = np.empty((3, 3))
+    for a_ in range(q):
+        for b_ in range(q):
+            for a in range(3):
+                for b in range(3):
+                    blk[a, b] = 0.0
+            _stokeslet_add(p[0] - Xq[a_, b_, 0], p[1] - Xq[a_, b_, 1], p[2] - Xq[a_, b_, 2],
+                           Wq[a_, b_], blk)
+            for l in range(n):
+                w = Lq[b_, l]
+                for a in range(3):
+                    for b in range(3):
+                        H[a_, l, a, b] += w * blk[a, b]
+    for a_ in range(q):
+        for k in range(n):
+            w = Lq[a_, k]
+            for l in range(n):
+                for a in range(3):
+                    for b in range(3):
+                        M[k, l, a, b] += w * H[a_, l, a, b]
+
+
 @njit(cache=True, parallel=True)
 def near_field_matrix(x, xe, t1e, t2e, conn, xn, bw, rows, offsets, images,
-                      gr, wr, ga, wa, A):
-    """A[t, a, j, b] += polar quadrature of the singular and near pairs."""
+                      gr, wr, ga, wa, Xq, Wq, Lq, A):
+    """A[t, a, j, b] += special quadrature of the listed pairs: polar rule for
+    tiers 0 and 1, pre-interpolated upsampled Gauss rule for tier 2."""
     nt = x.shape[0]
     n = xe.shape[1]
     for t in prange(nt):
@@ -399,8 +437,11 @@ def near_field_matrix(x, xe, t1e, t2e, conn, xn, bw, rows, offsets, images,
             for c in range(3):
                 p[c] = images[s, c] * x[t, c]
             M[:] = 0.0
-            polar_element_integral(xe[e], t1e[e], t2e[e], xn, bw, rows[r, 3], rows[r, 4],
-                                   rows[r, 5], p, gr, wr, ga, wa, M)
+            if rows[r, 6] == 2:
+                upsampled_element_integral(Xq[e], Wq[e], Lq, p, M)
+            else:
+                polar_element_integral(xe[e], t1e[e], t2e[e], xn, bw, rows[r, 3], rows[r, 4],
+                                       rows[r, 5], p, gr, wr, ga, wa, M)
             for k in range(n):
                 for l in range(n):
                     j = conn[e, k, l]

@@ -117,6 +117,7 @@ class _Newton:
         self.gmres_tol = gmres_tol
         self.verbose = verbose
         self.n_gmres = 0
+        self._last_gmres = 0
         self.history = []
 
     # packing -------------------------------------------------------------
@@ -140,6 +141,32 @@ class _Newton:
         R = np.concatenate([(u + m * nu).ravel()[self.free] / scale, [(vol - V0) / V0]])
         return R, dict(u=u, A=A, f=f, nu=nu, vol=vol)
 
+    def _jacobian_action(self, z, info, cheap):
+        x, m = self.unpack(z)
+        A, f, nu = info["A"], info["f"], info["nu"]
+        Af0 = (single_layer_matrix(self.mesh, x, cheap) @ f.ravel()).reshape(-1, 3)
+        vol = info["vol"]
+        scale = max(self.p.Ca, 1e-12)
+        znorm = np.linalg.norm(z)
+
+        def jv(v):
+            nv = np.linalg.norm(v)
+            if nv == 0:
+                return np.zeros_like(v)
+            eps = 1e-7 * (1.0 + znorm) / nv
+            vx, vm = self.unpack(v)
+            x1 = x + eps * vx
+            df = (self.p.traction(x1) - f) / eps
+            dAf = ((single_layer_matrix(self.mesh, x1, cheap) @ f.ravel()).reshape(-1, 3)
+                   - Af0) / eps
+            du = self.p.Ca * vx * EXTENSION - ((A @ df.ravel()).reshape(-1, 3) + dAf) / (8 * np.pi)
+            _, _, _, nrm1, _ = element_geometry(self.mesh, x1)
+            dnu = (nodal_normals(self.mesh, nrm1) - nu) / eps
+            dV = (area_volume(self.mesh, x1)[1] - vol) / eps
+            return np.concatenate([(du + m * dnu + vm * nu).ravel()[self.free] / scale,
+                                   [dV / V0]])
+        return jv
+
     def preconditioner(self, x, A, nu):
         p = self.p
         K = membrane_stiffness(self.mesh, p.ref, x, p.law, p.C)
@@ -160,14 +187,22 @@ class _Newton:
         converged = False
         it = 0
         info = None
+        lu = None
+        plan = plan_x = None
+        R = None
+        n = self.mesh.n
         for it in range(self.max_newton + 1):
             x, _ = self.unpack(z)
             bad = _fold_check(self.p, x)
             if bad:
                 reason = bad
                 break
-            plan = plan_single_layer(self.mesh, x)
-            R, info = self.residual(z, plan)
+            if plan is None or np.abs(x - plan_x).max() > 1e-3:
+                # quadrature plan (tiers, closest points) follows the shape
+                plan, plan_x = plan_single_layer(self.mesh, x), x
+                R = None
+            if R is None:
+                R, info = self.residual(z, plan)
             if not np.all(np.isfinite(R)):
                 reason = "non-finite residual"
                 break
@@ -183,16 +218,16 @@ class _Newton:
                 break
             if it == self.max_newton:
                 break
-            lu = self.preconditioner(x, info["A"], info["nu"])
+            if lu is None or self._last_gmres > 10:
+                lu = self.preconditioner(x, info["A"], info["nu"])
             Rn = np.linalg.norm(R)
-
-            def jv(v, z=z, R=R, plan=plan):
-                nv = np.linalg.norm(v)
-                if nv == 0:
-                    return np.zeros_like(v)
-                eps = 1e-7 * (1.0 + np.linalg.norm(z)) / nv
-                return (self.residual(z + eps * v, plan)[0] - R) / eps
-
+            # Jacobian-vector products: J v = Ca E v - (A K v + dA[v] f)/8pi + ...
+            # with the exact (stored) operator A for the elastic part and a
+            # cheaper quadrature only for the shape derivative dA[v] f; the
+            # Newton fixed point is set by the full-accuracy residual.
+            cheap = plan_single_layer(self.mesh, x, near=0.3, polar=0.1,
+                                      q=max(8, n // 2 + 4), q_up=n + 2)
+            jv = self._jacobian_action(z, info, cheap)
             Jop = spla.LinearOperator((z.size, z.size), matvec=jv)
             Mop = spla.LinearOperator((z.size, z.size),
                                       matvec=lambda r: sla.lu_solve(lu, r, check_finite=False))
@@ -201,10 +236,10 @@ class _Newton:
             def cb(_):
                 count[0] += 1
 
-            rtol = self.gmres_tol
-            dz, _ = spla.gmres(Jop, -R, M=Mop, rtol=max(rtol, 1e-10), atol=0.0, restart=40,
+            dz, _ = spla.gmres(Jop, -R, M=Mop, rtol=self.gmres_tol, atol=0.0, restart=40,
                                maxiter=3, callback=cb, callback_type="pr_norm")
             self.n_gmres += count[0]
+            self._last_gmres = count[0]
             # backtracking line search on ||R||
             alpha = 1.0
             accepted = False
@@ -212,20 +247,17 @@ class _Newton:
                 zt = z + alpha * dz
                 xt, _ = self.unpack(zt)
                 if _fold_check(self.p, xt) is None:
-                    Rt, _ = self.residual(zt, plan)
+                    Rt, info_t = self.residual(zt, plan)
                     if np.all(np.isfinite(Rt)) and np.linalg.norm(Rt) < (1 - 1e-4 * alpha) * Rn:
                         accepted = True
                         break
                 alpha *= 0.5
             if not accepted:
                 reason = "line search failed (no descent: no steady state nearby?)"
-                z = z  # keep last iterate
                 break
             if self.verbose:
-                lin = np.linalg.norm(Jop.matvec(dz) + R) / Rn
-                print(f"    gmres its={count[0]} lin.res={lin:.1e} alpha={alpha:g} "
-                      f"|dz|={np.abs(dz).max():.2e}")
-            z = zt
+                print(f"    gmres its={count[0]} alpha={alpha:g} |dz|={np.abs(dz).max():.2e}")
+            z, R, info = zt, Rt, info_t
         x, m = self.unpack(z)
         self.x, self.m = x, m
         if info is None:

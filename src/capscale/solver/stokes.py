@@ -24,7 +24,7 @@ import numpy as np
 
 from .geometry import IMAGES, OctantMesh
 from .kernels import classify_pairs, far_field_matrix, near_field_matrix
-from .spectral import gauss
+from .spectral import gauss, lagrange_matrix
 from .surface import tangents
 
 
@@ -33,10 +33,12 @@ class SingleLayerPlan:
     """Which (target, image, element) pairs need special quadrature."""
 
     excl: np.ndarray     # (nt, 8, E) bool
-    rows: np.ndarray     # (m, 6): t, image, element, xi0, eta0, distance
+    rows: np.ndarray     # (m, 7): t, image, element, xi0, eta0, distance, tier
     offsets: np.ndarray  # (nt + 1,) CSR offsets of rows by target
     near: float
-    q: int
+    polar: float
+    q: int               # Gauss points per direction of the polar rule
+    q_up: int            # Gauss points per direction of the upsampled rule
 
     @property
     def n_special(self) -> int:
@@ -54,18 +56,23 @@ def default_quadrature_order(mesh: OctantMesh) -> int:
     return mesh.n + 6
 
 
-def plan_single_layer(mesh: OctantMesh, x: np.ndarray, near: float = 1.0,
-                      q: int | None = None, images: np.ndarray = IMAGES) -> SingleLayerPlan:
-    """Classify all target-element pairs for the current shape ``x``."""
+def plan_single_layer(mesh: OctantMesh, x: np.ndarray, near: float = 0.6,
+                      polar: float = 0.2, q: int | None = None, q_up: int | None = None,
+                      images: np.ndarray = IMAGES) -> SingleLayerPlan:
+    """Classify all target-element pairs for the current shape ``x``: targets
+    closer than ``polar`` element diameters get the polar rule, closer than
+    ``near`` diameters an upsampled Gauss rule, the rest the GLL rule."""
     xe, t1, t2, _ = _element_fields(mesh, x)
     excl, rows = classify_pairs(np.ascontiguousarray(x), xe, t1, t2, mesh.conn,
-                                mesh.fixed, images, mesh.xi, mesh.bw, float(near))
+                                mesh.fixed, images, mesh.xi, mesh.bw, float(near),
+                                float(polar))
     order = np.argsort(rows[:, 0], kind="stable")
     rows = rows[order]
     counts = np.bincount(rows[:, 0].astype(np.int64), minlength=x.shape[0])
     offsets = np.concatenate(([0], np.cumsum(counts))).astype(np.int64)
     return SingleLayerPlan(excl, np.ascontiguousarray(rows), offsets, float(near),
-                           int(q or default_quadrature_order(mesh)))
+                           float(polar), int(q or default_quadrature_order(mesh)),
+                           int(q_up or 2 * mesh.n))
 
 
 def single_layer_matrix(mesh: OctantMesh, x: np.ndarray,
@@ -81,8 +88,15 @@ def single_layer_matrix(mesh: OctantMesh, x: np.ndarray,
     A = np.zeros((nn, 3, nn, 3))
     far_field_matrix(x, xe, J, mesh.conn, mesh.wq, plan.excl, images, A)
     gr, wr = gauss(plan.q)
+    gu, wu = gauss(plan.q_up)
+    Lq = lagrange_matrix(mesh.xi, gu)
+    Xq = np.einsum("pk,ql,eklc->epqc", Lq, Lq, xe)
+    T1 = np.einsum("pk,ql,eklc->epqc", Lq, Lq, t1)
+    T2 = np.einsum("pk,ql,eklc->epqc", Lq, Lq, t2)
+    Wq = np.linalg.norm(np.cross(T1, T2), axis=-1) * np.outer(wu, wu)[None]
     near_field_matrix(x, xe, t1, t2, mesh.conn, mesh.xi, mesh.bw, plan.rows, plan.offsets,
-                      images, np.asarray(gr), np.asarray(wr), np.asarray(gr), np.asarray(wr), A)
+                      images, np.asarray(gr), np.asarray(wr), np.asarray(gr), np.asarray(wr),
+                      np.ascontiguousarray(Xq), np.ascontiguousarray(Wq), Lq, A)
     return A.reshape(3 * nn, 3 * nn)
 
 
