@@ -251,6 +251,91 @@ def _contract_fixed(xe, t1e, t2e, lfix, fix_xi, G):
 
 
 @njit(cache=True)
+def _side_angles(h, other0, ga, wa, vs, vw, pb):
+    """Angular nodes of one side's two right triangles in polar form: the
+    far-edge coordinate vs, weights vw (dv = h / cos^2 theta dtheta) and the
+    piece boundaries pb (ray length changes by at most 2x within a piece).
+    Returns (number of nodes, number of pieces)."""
+    qa = ga.shape[0]
+    m = 0
+    npc = 0
+    pb[0] = 0
+    for half in range(2):
+        direc = -1.0 if half == 0 else 1.0
+        length = (other0 + 1.0) if half == 0 else (1.0 - other0)
+        if length < 1e-13:
+            continue
+        thmax = np.arctan(length / h)
+        tha = 0.0
+        while tha < thmax:
+            thb = min(thmax, np.arccos(0.5 * np.cos(tha)))
+            if thmax - thb < 1e-3 * thmax:
+                thb = thmax
+            for iv in range(qa):
+                th = tha + 0.5 * (ga[iv] + 1.0) * (thb - tha)
+                ct = np.cos(th)
+                vs[m] = other0 + direc * h * np.tan(th)
+                vw[m] = 0.5 * (thb - tha) * wa[iv] * h / (ct * ct)
+                m += 1
+            npc += 1
+            pb[npc] = m
+            tha = thb
+    return m, npc
+
+
+@njit(cache=True)
+def _ray_block(xe, t1e, t2e, xn, bw, p, fix_xi, fixed_coord, other0, u, wu, h,
+               vs, vw, i0, i1, lfix, lvar, G, H, v, blk, M):
+    """All angular nodes i0:i1 at one ray coordinate u: stage-1 contraction
+    at the fixed coordinate, kernel at each node, accumulation into M."""
+    n = xn.shape[0]
+    lagrange_weights(xn, bw, fixed_coord, lfix)
+    _contract_fixed(xe, t1e, t2e, lfix, fix_xi, G)
+    for m in range(n):
+        for a in range(3):
+            for b in range(3):
+                H[m, a, b] = 0.0
+    for iv in range(i0, i1):
+        var = other0 + u * (vs[iv] - other0)
+        lagrange_weights(xn, bw, var, lvar)
+        for f in range(9):
+            v[f] = 0.0
+        for m in range(n):
+            wm = lvar[m]
+            if wm == 0.0:
+                continue
+            for f in range(9):
+                v[f] += wm * G[m, f]
+        c0 = v[4] * v[8] - v[5] * v[7]
+        c1 = v[5] * v[6] - v[3] * v[8]
+        c2 = v[3] * v[7] - v[4] * v[6]
+        Jq = np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+        w = wu * vw[iv] * u * h * Jq
+        for a in range(3):
+            for b in range(3):
+                blk[a, b] = 0.0
+        _stokeslet_add(p[0] - v[0], p[1] - v[1], p[2] - v[2], w, blk)
+        for m in range(n):
+            wm = lvar[m]
+            if wm == 0.0:
+                continue
+            for a in range(3):
+                for b in range(3):
+                    H[m, a, b] += wm * blk[a, b]
+    for k in range(n):
+        wk = lfix[k]
+        if wk == 0.0:
+            continue
+        for m in range(n):
+            for a in range(3):
+                for b in range(3):
+                    if fix_xi:
+                        M[k, m, a, b] += wk * H[m, a, b]
+                    else:
+                        M[m, k, a, b] += wk * H[m, a, b]
+
+
+@njit(cache=True)
 def polar_element_integral(xe, t1e, t2e, xn, bw, s0, t0, dist, p, gr, wr, ga, wa, M):
     """M[k, l, :, :] += integral over one element of S(p - x) l_k(xi) l_l(eta) dA.
 
@@ -261,9 +346,10 @@ def polar_element_integral(xe, t1e, t2e, xn, bw, s0, t0, dist, p, gr, wr, ga, wa
     form: the polar angle theta (Gauss, in pieces over which the ray length
     changes by at most a factor 2) and the ray coordinate u in [0, 1].  The
     polar Jacobian cancels the 1/r singularity; for dist > 0 the radial
-    variable is further mapped by the sinh transform (Johnston & Elliott 2005)
-    that clusters nodes on the scale dist.  Along each u one parametric
-    coordinate is constant, so interpolation is done in two tensor stages.
+    variable is further mapped, piece by piece, by the sinh transform of
+    Johnston & Elliott (2005) that clusters nodes on the scale dist.  Along
+    each u one parametric coordinate is constant on a whole side, so
+    interpolation is done in two tensor stages shared by all its angles.
     """
     n = xn.shape[0]
     qr = gr.shape[0]
@@ -277,8 +363,10 @@ def polar_element_integral(xe, t1e, t2e, xn, bw, s0, t0, dist, p, gr, wr, ga, wa
     ly = np.empty(n)
     v = np.empty(9)
     va = np.empty(9)
-    vs = np.empty(qa)
-    vw = np.empty(qa)
+    cap = 64 * qa
+    vs = np.empty(cap)
+    vw = np.empty(cap)
+    pb = np.empty(66, dtype=np.int64)
     if dist > 0.0:
         _interp_point(xe, t1e, t2e, xn, bw, s0, t0, lx, ly, va)
     for side in range(4):
@@ -302,94 +390,38 @@ def polar_element_integral(xe, t1e, t2e, xn, bw, s0, t0, dist, p, gr, wr, ga, wa
             continue
         fixed0 = s0 if fix_xi else t0
         other0 = t0 if fix_xi else s0
-        Lperp = 0.0
-        if dist > 0.0:
-            if fix_xi:
-                _interp_point(xe, t1e, t2e, xn, bw, s0 + sgn * h, t0, lx, ly, v)
-            else:
-                _interp_point(xe, t1e, t2e, xn, bw, s0, t0 + sgn * h, lx, ly, v)
-            Lperp = np.sqrt((v[0] - va[0]) ** 2 + (v[1] - va[1]) ** 2 + (v[2] - va[2]) ** 2)
-        for half in range(2):
-            direc = -1.0 if half == 0 else 1.0
-            length = (other0 + 1.0) if half == 0 else (1.0 - other0)
-            if length < 1e-13:
-                continue
-            thmax = np.arctan(length / h)
-            tha = 0.0
-            while tha < thmax:
-                # next piece: ray length grows by at most a factor 2
-                thb = min(thmax, np.arccos(0.5 * np.cos(tha)))
-                if thmax - thb < 1e-3 * thmax:
-                    thb = thmax
-                for iv in range(qa):
-                    th = tha + 0.5 * (ga[iv] + 1.0) * (thb - tha)
-                    ct = np.cos(th)
-                    vs[iv] = other0 + direc * h * np.tan(th)
-                    vw[iv] = 0.5 * (thb - tha) * wa[iv] * h / (ct * ct)
-                use_sinh = False
-                bpar = 0.0
-                beta = 0.0
-                if dist > 0.0:
-                    thm = 0.5 * (tha + thb)
-                    L = Lperp / np.cos(thm)
-                    bpar = dist / max(L, 1e-300)
-                    if bpar < 0.5:
-                        use_sinh = True
-                        beta = np.arcsinh(1.0 / bpar)
-                for iu in range(qr):
-                    tau = gr[iu]
-                    if use_sinh:
-                        arg = 0.5 * beta * (tau + 1.0)
-                        u = bpar * np.sinh(arg)
-                        du = 0.5 * bpar * beta * np.cosh(arg) * wr[iu]
-                    else:
-                        u = 0.5 * (tau + 1.0)
-                        du = 0.5 * wr[iu]
-                    lagrange_weights(xn, bw, fixed0 + sgn * u * h, lfix)
-                    _contract_fixed(xe, t1e, t2e, lfix, fix_xi, G)
-                    for m in range(n):
-                        for a in range(3):
-                            for b in range(3):
-                                H[m, a, b] = 0.0
-                    for iv in range(qa):
-                        var = other0 + u * (vs[iv] - other0)
-                        lagrange_weights(xn, bw, var, lvar)
-                        for f in range(9):
-                            v[f] = 0.0
-                        for m in range(n):
-                            wm = lvar[m]
-                            if wm == 0.0:
-                                continue
-                            for f in range(9):
-                                v[f] += wm * G[m, f]
-                        c0 = v[4] * v[8] - v[5] * v[7]
-                        c1 = v[5] * v[6] - v[3] * v[8]
-                        c2 = v[3] * v[7] - v[4] * v[6]
-                        Jq = np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
-                        w = du * vw[iv] * u * h * Jq
-                        for a in range(3):
-                            for b in range(3):
-                                blk[a, b] = 0.0
-                        _stokeslet_add(p[0] - v[0], p[1] - v[1], p[2] - v[2], w, blk)
-                        for m in range(n):
-                            wm = lvar[m]
-                            if wm == 0.0:
-                                continue
-                            for a in range(3):
-                                for b in range(3):
-                                    H[m, a, b] += wm * blk[a, b]
-                    for k in range(n):
-                        wk = lfix[k]
-                        if wk == 0.0:
-                            continue
-                        for m in range(n):
-                            for a in range(3):
-                                for b in range(3):
-                                    if fix_xi:
-                                        M[k, m, a, b] += wk * H[m, a, b]
-                                    else:
-                                        M[m, k, a, b] += wk * H[m, a, b]
-                tha = thb
+        m, npc = _side_angles(h, other0, ga, wa, vs, vw, pb)
+        if dist == 0.0:
+            for iu in range(qr):
+                u = 0.5 * (gr[iu] + 1.0)
+                _ray_block(xe, t1e, t2e, xn, bw, p, fix_xi, fixed0 + sgn * u * h, other0,
+                           u, 0.5 * wr[iu], h, vs, vw, 0, m, lfix, lvar, G, H, v, blk, M)
+            continue
+        if fix_xi:
+            _interp_point(xe, t1e, t2e, xn, bw, s0 + sgn * h, t0, lx, ly, v)
+        else:
+            _interp_point(xe, t1e, t2e, xn, bw, s0, t0 + sgn * h, lx, ly, v)
+        Lperp = np.sqrt((v[0] - va[0]) ** 2 + (v[1] - va[1]) ** 2 + (v[2] - va[2]) ** 2)
+        for pc in range(npc):
+            i0 = pb[pc]
+            i1 = pb[pc + 1]
+            # ray length of the piece's middle angle
+            vm = vs[(i0 + i1) // 2]
+            L = Lperp * np.sqrt(1.0 + ((vm - other0) / h) ** 2)
+            bpar = dist / max(L, 1e-300)
+            use_sinh = bpar < 0.5
+            beta = np.arcsinh(1.0 / bpar) if use_sinh else 0.0
+            for iu in range(qr):
+                tau = gr[iu]
+                if use_sinh:
+                    arg = 0.5 * beta * (tau + 1.0)
+                    u = bpar * np.sinh(arg)
+                    du = 0.5 * bpar * beta * np.cosh(arg) * wr[iu]
+                else:
+                    u = 0.5 * (tau + 1.0)
+                    du = 0.5 * wr[iu]
+                _ray_block(xe, t1e, t2e, xn, bw, p, fix_xi, fixed0 + sgn * u * h, other0,
+                           u, du, h, vs, vw, i0, i1, lfix, lvar, G, H, v, blk, M)
 
 
 @njit(cache=True)
