@@ -45,6 +45,19 @@ def _cmd_solve(args) -> int:
     return 0
 
 
+def _cmd_measure(args) -> int:
+    from .analysis.measure import measure
+
+    m = measure(args.state)
+    d = m.to_dict()
+    if args.json:
+        print(json.dumps(d))
+    else:
+        for k, v in d.items():
+            print(f"{k:>18s}: {v}")
+    return 0
+
+
 def _cmd_demo(args) -> int:
     ns = argparse.Namespace(law="skalak", C=1.0, Ca=0.5, resolution=args.resolution,
                             from_state=None, tol=1e-6, verbose=False, out=args.out,
@@ -76,6 +89,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="print the summary as JSON")
     s.add_argument("-v", "--verbose", action="store_true", help="print Newton progress")
     s.set_defaults(func=_cmd_solve)
+
+    m = sub.add_parser("measure", help="measure a steady state file")
+    m.add_argument("state", help="state file (npz) written by `capscale solve --out`")
+    m.add_argument("--json", action="store_true", help="print the record as JSON")
+    m.set_defaults(func=_cmd_measure)
 
     d = sub.add_parser("demo", help="solve a small default case and print it")
     d.add_argument("--resolution", default="8", help="resolution of the demo (default 8)")

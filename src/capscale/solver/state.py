@@ -35,13 +35,13 @@ class State:
     x: np.ndarray
     converged: bool
     reason: str
-    residual: float          # max |u| / (G a) over all nodes
+    residual: float          # max |u + m n| / (G a) over all nodes
     volume_error: float      # |V - V0| / V0
     iterations: int          # Newton iterations
     linear_iterations: int   # GMRES iterations (= extra velocity evaluations)
     wall_time: float         # seconds
     version: str
-    multiplier: float = 0.0  # volume Lagrange multiplier (normal velocity)
+    multiplier: float = 0.0  # volume multiplier m / (G a): uniform normal velocity (leak)
     history: list = field(default_factory=list)  # residual per Newton step
 
     # ------------------------------------------------------------------
@@ -66,6 +66,7 @@ class State:
             "Lc_nodes": Lc, "Sc_nodes": Sc, "Wc_nodes": Wc,
             "D_nodes": (Lc - Sc) / (Lc + Sc),
             "residual": self.residual, "volume_error": self.volume_error,
+            "volume_multiplier": self.multiplier,
             "iterations": self.iterations, "linear_iterations": self.linear_iterations,
             "wall_time": self.wall_time, "version": self.version,
         }

@@ -197,8 +197,11 @@ class _Newton:
             if bad:
                 reason = bad
                 break
-            if plan is None or np.abs(x - plan_x).max() > 1e-3:
-                # quadrature plan (tiers, closest points) follows the shape
+            moved = 0.0 if plan is None else np.abs(x - plan_x).max()
+            if plan is None or (moved > 2e-2 and self.history and self.history[-1] > 1e-4):
+                # the quadrature plan (tiers, closest points) follows large
+                # moves only: near convergence the discrete operator is kept
+                # fixed so that Newton converges to its exact zero
                 plan, plan_x = plan_single_layer(self.mesh, x), x
                 R = None
             if R is None:
@@ -206,15 +209,21 @@ class _Newton:
             if not np.all(np.isfinite(R)):
                 reason = "non-finite residual"
                 break
-            umax = float(np.abs(info["u"]).max()) / max(self.p.Ca, 1e-12)
+            scale = max(self.p.Ca, 1e-12)
+            m_now = float(z[-1])
+            umax = float(np.abs(info["u"] + m_now * info["nu"]).max()) / scale
             verr = abs(info["vol"] - V0) / V0
             self.history.append(umax)
             if self.verbose:
                 print(f"  newton {it}: max|u|/Ca={umax:.3e} dV/V={verr:.1e} m={z[-1]:.2e} "
                       f"gmres={self.n_gmres}")
             if umax <= self.tol and verr <= self.vol_tol:
-                converged = True
-                reason = "converged"
+                if abs(m_now) / scale <= 100 * self.tol:
+                    converged = True
+                    reason = "converged"
+                else:
+                    reason = (f"volume multiplier |m|/Ga = {abs(m_now) / scale:.1e} > "
+                              f"{100 * self.tol:g}: the discretisation is too coarse")
                 break
             if it == self.max_newton:
                 break
@@ -268,15 +277,17 @@ class _Newton:
 
 
 def resample(state: State, resolution) -> np.ndarray:
-    """Interpolate a state's displacement field onto the reference nodes of
-    another resolution (for continuation across resolutions)."""
+    """Evaluate a state's surface interpolant at the material points (the
+    reference nodes) of another resolution: continuation across resolutions,
+    and resampling for measurement checks (the same elements at a higher
+    order reproduce the same polynomial surface)."""
     old = state.mesh
     new = build_mesh(resolution)
     Xe = np.ascontiguousarray(old.gather(old.X))
     T1, T2 = tangents(old, Xe)
     T1 = np.ascontiguousarray(T1)
     T2 = np.ascontiguousarray(T2)
-    De = old.gather(state.x - old.X)
+    Xo = old.gather(state.x)
     from .spectral import lagrange_matrix
     out = np.empty_like(new.X)
     for i, P in enumerate(new.X):
@@ -293,7 +304,7 @@ def resample(state: State, resolution) -> np.ndarray:
         _, e, s, t = best
         Ls = lagrange_matrix(old.xi, [s])[0]
         Lt = lagrange_matrix(old.xi, [t])[0]
-        out[i] = P + np.einsum("k,l,klc->c", Ls, Lt, De[e])
+        out[i] = np.einsum("k,l,klc->c", Ls, Lt, Xo[e])
     return np.where(new.fixed, 0.0, out)
 
 
@@ -394,5 +405,6 @@ def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,
     return State(law=prob.law, C=prob.C, Ca=prob.Ca, resolution=res, x=xn, converged=conv,
                  reason=reason, residual=float(umax), volume_error=float(verr),
                  iterations=its, linear_iterations=gm,
-                 wall_time=time.perf_counter() - t0, version=__version__, multiplier=m,
+                 wall_time=time.perf_counter() - t0, version=__version__,
+                 multiplier=m / max(prob.Ca, 1e-12),
                  history=hist)

@@ -1,0 +1,219 @@
+"""Measurements of a steady state on its spectral surface interpolant.
+
+Lengths in units of a, tensions in units of Gs.
+
+* Lc, Sc, Wc: half the maximum extent along x, y, z (fig. 1 caption): the
+  coordinate is maximised over the high-order interpolant of every element
+  (bounded quasi-Newton from the element's best node), not read off nodes.
+* D = (Lc - Sc)/(Lc + Sc), area S_B/S_B0 and volume V/V0 by GLL quadrature.
+* Edge curvatures at the tip (fig. 7): C_xy, the curvature of the z = 0 cross
+  section, and C_xz, of the y = 0 section, from the spectral derivatives of the
+  section curve (an element edge lying in the symmetry plane).
+* Principal tensions (eq. 2.4 / neo-Hookean): tau_L^y, tau_W^y at the top point
+  (+y; L along x, W along z), tau_L^z at the front point (+z), and the maximum
+  principal tension over the nodes, its location and direction (fig. 6).
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from scipy.optimize import minimize
+
+from ..solver.geometry import OctantMesh, build_mesh
+from ..solver.spectral import lagrange_matrix
+from ..solver.state import State, StateFileError
+from ..solver.surface import Reference, membrane_state
+
+AXES = "xyz"
+
+
+class MeasurementError(ValueError):
+    """The input cannot be measured (failed solve, NaNs, not a state)."""
+
+
+def _element_max(mesh: OctantMesh, xe: np.ndarray, axis: int, s0: float, t0: float):
+    """Maximise x_axis(xi, eta) on one element (Lagrange interpolant)."""
+    D = mesh.D
+    c = xe[..., axis]
+
+    def f(p):
+        ls = lagrange_matrix(mesh.xi, [p[0]])[0]
+        lt = lagrange_matrix(mesh.xi, [p[1]])[0]
+        val = ls @ c @ lt
+        gs = ls @ (D @ c) @ lt
+        gt = ls @ (c @ D.T) @ lt
+        return -val, -np.array([gs, gt])
+
+    r = minimize(f, [s0, t0], jac=True, method="L-BFGS-B", bounds=[(-1, 1), (-1, 1)],
+                 options=dict(ftol=1e-16, gtol=1e-13, maxiter=200))
+    return -r.fun, r.x
+
+
+def extent(mesh: OctantMesh, x: np.ndarray, axis: int):
+    """Maximum of coordinate ``axis`` over the surface interpolant; returns
+    (value, point (3,), element, (xi, eta))."""
+    xe = mesh.gather(x)
+    best = None
+    top = x[:, axis].max()
+    for e in range(mesh.n_elements):
+        c = xe[e, ..., axis]
+        k, l = np.unravel_index(np.argmax(c), c.shape)
+        if c[k, l] < top - 0.05 * max(abs(top), 1e-12) and best is not None:
+            continue
+        val, (s, t) = _element_max(mesh, xe[e], axis, mesh.xi[k], mesh.xi[l])
+        if best is None or val > best[0]:
+            best = (val, e, s, t)
+    val, e, s, t = best
+    ls = lagrange_matrix(mesh.xi, [s])[0]
+    lt = lagrange_matrix(mesh.xi, [t])[0]
+    point = np.einsum("k,l,klc->c", ls, lt, xe[e])
+    return float(val), point, int(e), (float(s), float(t))
+
+
+def _section_edge(mesh: OctantMesh, node: int, plane_axis: int):
+    """An element edge through ``node`` lying in the plane x_plane_axis = 0,
+    as (element, node indices along the edge starting at ``node``)."""
+    n = mesh.n
+    for e in range(mesh.n_elements):
+        c = mesh.conn[e]
+        edges = [c[:, 0], c[:, -1], c[0, :], c[-1, :]]
+        for ed in edges:
+            if not np.all(mesh.fixed[ed, plane_axis]):
+                continue
+            if ed[0] == node:
+                return e, ed
+            if ed[-1] == node:
+                return e, ed[::-1]
+    raise MeasurementError(f"no element edge through node {node} in plane {AXES[plane_axis]}=0"
+                           f" (n={n})")
+
+
+def section_curvature(mesh: OctantMesh, x: np.ndarray, node: int, plane_axis: int) -> float:
+    """Line curvature at ``node`` of the cross-section with the plane
+    x_plane_axis = 0 (positive where the section is convex)."""
+    _, ed = _section_edge(mesh, node, plane_axis)
+    pts = x[ed]
+    D = mesh.D
+    d1 = D @ pts
+    d2 = D @ d1
+    # curvature of a space curve at the first point; sign from the outward side
+    cr = np.cross(d1[0], d2[0])
+    kappa = np.linalg.norm(cr) / np.linalg.norm(d1[0]) ** 3
+    # convex if the curve bends towards the origin (the inside)
+    normal_dir = d2[0] - d1[0] * (d1[0] @ d2[0]) / (d1[0] @ d1[0])
+    sign = -np.sign(normal_dir @ pts[0]) if np.linalg.norm(normal_dir) > 0 else 1.0
+    return float(sign * kappa)
+
+
+def surface_integrals(mesh: OctantMesh, x: np.ndarray, q: int | None = None):
+    """Area and volume of the whole closed surface, integrated over the
+    interpolant with a q x q Gauss rule per element (q = 3 n by default), so
+    the result does not depend on where the nodes sit."""
+    from ..solver.spectral import gauss
+
+    q = q or max(3 * mesh.n, 30)
+    g, w = gauss(q)
+    L = lagrange_matrix(mesh.xi, g)
+    dL = L @ mesh.D
+    xe = mesh.gather(x)
+    X = np.einsum("pk,ql,eklc->epqc", L, L, xe)
+    T1 = np.einsum("pk,ql,eklc->epqc", dL, L, xe)
+    T2 = np.einsum("pk,ql,eklc->epqc", L, dL, xe)
+    nrm = np.cross(T1, T2)
+    W = np.outer(w, w)[None]
+    area = 8.0 * float(np.sum(np.linalg.norm(nrm, axis=-1) * W))
+    vol = 8.0 / 3.0 * float(np.sum(np.einsum("epqc,epqc->epq", X, nrm) * W))
+    return area, vol
+
+
+@dataclass
+class Measurements:
+    """One steady state's measured quantities with its provenance."""
+
+    law: str
+    C: float
+    Ca: float
+    order: int
+    nsub: int
+    tip_factor: float
+    converged: bool
+    residual: float
+    volume_error: float
+    version: str
+    Lc: float
+    Sc: float
+    Wc: float
+    D: float
+    Lc_point: tuple
+    Sc_point: tuple
+    Wc_point: tuple
+    area_ratio: float
+    volume_ratio: float
+    C_xy: float
+    C_xz: float
+    tau_L_y: float
+    tau_W_y: float
+    tau_L_z: float
+    tau_W_z: float
+    tau_max: float
+    tau_max_point: tuple
+    tau_max_direction: tuple
+    lambda_L_y: float
+    lambda_W_y: float
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        for k, v in d.items():
+            if isinstance(v, tuple):
+                d[k] = [float(t) for t in v]
+        return d
+
+
+def _tension_along(ms: dict, i: int, direction: np.ndarray) -> float:
+    """Normal tension t.tau.t at node i along a unit tangent direction."""
+    T = ms["tension_tensor"][i]
+    return float(direction @ T @ direction)
+
+
+def measure_shape(mesh: OctantMesh, x: np.ndarray, law: str, C: float, ref: Reference | None = None):
+    """Measure a shape given by octant node positions (no provenance)."""
+    if not np.all(np.isfinite(x)):
+        raise MeasurementError("node positions contain NaN or infinity")
+    ref = ref or Reference.of(mesh)
+    ext = [extent(mesh, x, a) for a in range(3)]
+    area, vol = surface_integrals(mesh, x)
+    tip, top, front = mesh.node_of("tip"), mesh.node_of("top"), mesh.node_of("front")
+    ms = membrane_state(mesh, ref, x, law, C)
+    ex, ez = np.array([1.0, 0, 0]), np.array([0, 0, 1.0])
+    i_max = int(np.argmax(ms["tau1"]))
+    return dict(
+        Lc=ext[0][0], Sc=ext[1][0], Wc=ext[2][0],
+        D=(ext[0][0] - ext[1][0]) / (ext[0][0] + ext[1][0]),
+        Lc_point=tuple(ext[0][1]), Sc_point=tuple(ext[1][1]), Wc_point=tuple(ext[2][1]),
+        area_ratio=area / (4 * np.pi), volume_ratio=vol / (4 * np.pi / 3),
+        C_xy=section_curvature(mesh, x, tip, 2), C_xz=section_curvature(mesh, x, tip, 1),
+        tau_L_y=_tension_along(ms, top, ex), tau_W_y=_tension_along(ms, top, ez),
+        tau_L_z=_tension_along(ms, front, ex),
+        tau_W_z=_tension_along(ms, front, np.array([0, 1.0, 0])),
+        tau_max=float(ms["tau1"][i_max]), tau_max_point=tuple(x[i_max]),
+        tau_max_direction=tuple(ms["e_tau1"][i_max] * np.sign(ms["e_tau1"][i_max][0] or 1.0)),
+        lambda_L_y=float(ms["l1"][top]), lambda_W_y=float(ms["l2"][top]),
+    )
+
+
+def measure(state) -> Measurements:
+    """Measure a converged :class:`State` (or a path to a state file)."""
+    if not isinstance(state, State):
+        try:
+            state = State.load(state)
+        except StateFileError as exc:
+            raise MeasurementError(str(exc)) from exc
+    if not state.converged:
+        raise MeasurementError(f"state did not converge ({state.reason}): nothing to measure")
+    mesh = build_mesh(state.resolution)
+    vals = measure_shape(mesh, state.x, state.law, state.C)
+    r = state.resolution
+    return Measurements(law=state.law, C=state.C, Ca=state.Ca, order=r.order, nsub=r.nsub,
+                        tip_factor=r.tip, converged=state.converged, residual=state.residual,
+                        volume_error=state.volume_error, version=state.version, **vals)

@@ -1,0 +1,104 @@
+"""Measurements on analytic shapes represented on the solver's discretisation."""
+import numpy as np
+import pytest
+from scipy.special import ellipeinc, ellipkinc
+
+from capscale.analysis.measure import MeasurementError, measure, measure_shape
+from capscale.solver.geometry import build_mesh
+from capscale.solver.membrane import neo_hookean_tensions, skalak_tensions
+
+
+def ellipsoid_area(a, b, c):
+    """Exact area of an ellipsoid (Legendre's form with incomplete elliptic
+    integrals of the first and second kind)."""
+    a, b, c = sorted([a, b, c], reverse=True)
+    phi = np.arccos(c / a)
+    k2 = a * a * (b * b - c * c) / (b * b * (a * a - c * c))
+    s = np.sin(phi)
+    return 2 * np.pi * c * c + 2 * np.pi * a * b / s * (ellipeinc(phi, k2) * s * s
+                                                         + ellipkinc(phi, k2) * np.cos(phi) ** 2)
+
+
+@pytest.fixture(scope="module")
+def mesh12():
+    return build_mesh(12)
+
+
+@pytest.mark.parametrize("abc", [(1.8, 0.6, 1 / 1.08), (1.3, 0.9, 0.7), (2.5, 0.5, 0.8)])
+def test_ellipsoid_extents_area_curvatures(mesh12, abc):
+    A, B, Cz = abc
+    x = mesh12.X * np.array(abc)
+    r = measure_shape(mesh12, x, "skalak", 1.0)
+    assert abs(r["Lc"] - A) < 1e-10 and abs(r["Sc"] - B) < 1e-10 and abs(r["Wc"] - Cz) < 1e-10
+    assert abs(r["area_ratio"] * 4 * np.pi / ellipsoid_area(A, B, Cz) - 1) < 1e-8
+    assert abs(r["volume_ratio"] - A * B * Cz) < 1e-10
+    assert r["C_xy"] == pytest.approx(A / B**2, rel=1e-6)
+    assert r["C_xz"] == pytest.approx(A / Cz**2, rel=1e-6)
+    assert r["D"] == pytest.approx((A - B) / (A + B), abs=1e-10)
+
+
+def test_extent_found_off_the_nodes():
+    """A shape whose maximum x lies between nodes: the optimiser must beat the
+    best node and land on the analytic maximum."""
+    m = build_mesh(8)
+    X = m.X
+    # bulge the surface at polar angle 30 deg from the x axis in the xz plane
+    x = X * (1 + 0.3 * np.exp(-8 * ((X[:, 0] - np.cos(0.5)) ** 2 + (X[:, 2] - np.sin(0.5)) ** 2)))[:, None]
+    r = measure_shape(m, x, "skalak", 1.0)
+    assert r["Lc"] > x[:, 0].max() + 1e-6
+
+
+@pytest.mark.parametrize("law,C", [("skalak", 1.0), ("skalak", 0.1), ("neo-hookean", 0.0)])
+def test_homogeneous_stretch_tensions(mesh12, law, C):
+    l1, l2, l3 = 1.6, 0.7, 1 / (1.6 * 0.7)
+    r = measure_shape(mesh12, mesh12.X * np.array([l1, l2, l3]), law, C)
+    tens = (lambda a, b: skalak_tensions(a, b, C)) if law == "skalak" else neo_hookean_tensions
+    tLy, tWy = tens(l1, l3)
+    tLz, tWz = tens(l1, l2)
+    assert r["tau_L_y"] == pytest.approx(tLy, abs=1e-9)
+    assert r["tau_W_y"] == pytest.approx(tWy, abs=1e-9)
+    assert r["tau_L_z"] == pytest.approx(tLz, abs=1e-9)
+    assert r["lambda_L_y"] == pytest.approx(max(l1, l3), abs=1e-10)
+
+
+def test_bad_input(tmp_path):
+    with pytest.raises(MeasurementError):
+        measure(tmp_path / "missing.npz")
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not a zip")
+    with pytest.raises(MeasurementError):
+        measure(bad)
+    m = build_mesh(6)
+    x = m.X.copy()
+    x[3, 0] = np.nan
+    with pytest.raises(MeasurementError):
+        measure_shape(m, x, "skalak", 1.0)
+
+
+def test_real_state_invariant_under_resampling_and_cli(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    import capscale
+    from capscale.solver.state import State
+    from capscale.solver.steady import resample
+
+    st = capscale.solve("skalak", 1.0, 0.5, resolution=8)
+    a = measure(st)
+    fine = State(**{**st.__dict__, "resolution": capscale.Resolution(12),
+                    "x": resample(st, 12)})
+    b = measure(fine)
+    for key in ("Lc", "Sc", "Wc", "area_ratio", "volume_ratio", "C_xy", "C_xz"):
+        assert getattr(b, key) == pytest.approx(getattr(a, key), rel=1e-8, abs=1e-10), key
+    # command line: a record with provenance; a failed state is refused
+    path = st.save(tmp_path / "st.npz")
+    p = subprocess.run([sys.executable, "-m", "capscale.cli", "measure", str(path), "--json"],
+                       capture_output=True, text=True)
+    rec = json.loads(p.stdout)
+    assert p.returncode == 0 and rec["Lc"] == pytest.approx(a.Lc) and rec["order"] == 8
+    failed = State(**{**st.__dict__, "converged": False, "reason": "test"})
+    fpath = failed.save(tmp_path / "failed.npz")
+    p = subprocess.run([sys.executable, "-m", "capscale.cli", "measure", str(fpath)],
+                       capture_output=True, text=True)
+    assert p.returncode != 0 and "did not converge" in p.stderr and not p.stdout
