@@ -37,6 +37,10 @@ from .surface import (Reference, area_volume, element_geometry, membrane_stiffne
                       membrane_traction, nodal_normals, volume_gradient, tangents)
 
 V0 = 4.0 * np.pi / 3.0
+# Quadrature of the shape-derivative term dA[v] f in Jacobian products: only the
+# singular (own-element) pairs by a low-order polar rule, GLL elsewhere.  It
+# only has to be accurate enough for GMRES to find a good Newton direction.
+_CHEAP: dict | None = None
 EXTENSION = np.array([1.0, -1.0, 0.0])
 
 
@@ -190,7 +194,6 @@ class _Newton:
         lu = None
         plan = plan_x = None
         R = None
-        n = self.mesh.n
         for it in range(self.max_newton + 1):
             x, _ = self.unpack(z)
             bad = _fold_check(self.p, x)
@@ -234,8 +237,8 @@ class _Newton:
             # with the exact (stored) operator A for the elastic part and a
             # cheaper quadrature only for the shape derivative dA[v] f; the
             # Newton fixed point is set by the full-accuracy residual.
-            cheap = plan_single_layer(self.mesh, x, near=0.3, polar=0.1,
-                                      q=max(8, n // 2 + 4), q_up=n + 2)
+            cheap = plan_single_layer(self.mesh, x, **(_CHEAP or dict(
+                near=1e-9, polar=1e-9, q=8, q_up=8)))
             jv = self._jacobian_action(z, info, cheap)
             Jop = spla.LinearOperator((z.size, z.size), matvec=jv)
             Mop = spla.LinearOperator((z.size, z.size),
