@@ -29,8 +29,9 @@ def _cmd_solve(args) -> int:
     from .solver.steady import solve
 
     initial = State.load(args.from_state) if args.from_state else None
+    progress = sys.stderr.isatty() if args.progress is None else args.progress
     st = solve(args.law, args.C, args.Ca, resolution=args.resolution, initial=initial,
-               tol=args.tol, verbose=args.verbose)
+               tol=args.tol, verbose=args.verbose, progress=progress)
     if args.out:
         st.save(args.out)
     if args.vtk:
@@ -61,6 +62,7 @@ def _cmd_measure(args) -> int:
 def _cmd_demo(args) -> int:
     ns = argparse.Namespace(law="skalak", C=1.0, Ca=0.5, resolution=args.resolution,
                             from_state=None, tol=1e-6, verbose=False, out=args.out,
+                            progress=None,
                             vtk=None, json=False)
     print("capscale demo: Skalak C = 1 capsule, Ca = 0.5, resolution "
           f"{args.resolution} (order[,nsub[,tip]])")
@@ -88,6 +90,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--vtk", default=None, help="write the surface for ParaView (.vtu/.vtk)")
     s.add_argument("--json", action="store_true", help="print the summary as JSON")
     s.add_argument("-v", "--verbose", action="store_true", help="print Newton progress")
+    s.add_argument("--progress", dest="progress", action="store_true", default=None,
+                   help="show a progress bar of the continuation (default: on a terminal)")
+    s.add_argument("--no-progress", dest="progress", action="store_false")
     s.set_defaults(func=_cmd_solve)
 
     m = sub.add_parser("measure", help="measure a steady state file")

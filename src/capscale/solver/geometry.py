@@ -9,9 +9,9 @@ faces of a cube projected onto the sphere (equiangular map), each split into
 tip (+x), top (+y) and front (+z) points are element corners, where GLL nodes
 cluster.
 
-``tip`` >= 1 optionally moves nodes towards the +-x poles by the symmetric map
-X -> normalise(tip * X_x, X_y, X_z), which refines the pointed edges that
-develop at high Ca.  Nodes are material points: these are their positions on
+``tip`` >= 1 optionally moves nodes towards the +-x poles by a smooth
+symmetric remapping of the polar angle about the x axis (``_to_sphere``),
+which refines the pointed edges that develop at high Ca.  Nodes are material points: these are their positions on
 the reference (undeformed) sphere of radius 1.
 """
 from __future__ import annotations
@@ -137,10 +137,20 @@ def _face_point(face: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _to_sphere(p: np.ndarray, tip: float) -> np.ndarray:
+    """Project cube points to the unit sphere; for tip > 1 remap the polar
+    angle theta from the x axis by g(theta) = theta - c sin(2 theta)/2 with
+    c = 1 - 1/tip: nodes near the +-x poles move closer by the factor tip
+    (g'(0) = 1/tip), the equator is at most 2x coarser (g'(pi/2) = 1 + c), and
+    the map is smooth and keeps all three mirror symmetries."""
     p = p / np.linalg.norm(p, axis=-1, keepdims=True)
     if tip != 1.0:
-        p = p * np.array([tip, 1.0, 1.0])
-        p = p / np.linalg.norm(p, axis=-1, keepdims=True)
+        c = 1.0 - 1.0 / tip
+        r = np.hypot(p[..., 1], p[..., 2])
+        th = np.arctan2(r, p[..., 0])
+        g = th - 0.5 * c * np.sin(2.0 * th)
+        scale = np.where(r > 0, np.sin(g) / np.where(r > 0, r, 1.0), 0.0)
+        p = np.stack([np.cos(g), p[..., 1] * scale, p[..., 2] * scale], axis=-1)
+        p[..., 0] = np.where(r == 0, np.sign(p[..., 0]) * 1.0, p[..., 0])
     return p
 
 

@@ -312,7 +312,7 @@ def resample(state: State, resolution) -> np.ndarray:
 
 
 def _march(make, x_start, p_start, p_target, first_step, max_step, tol, vol_tol,
-           max_newton, gmres_tol, verbose, label="Ca"):
+           max_newton, gmres_tol, verbose, label="Ca", progress=False):
     """Adaptive natural-parameter continuation of steady states in a scalar
     parameter p (Ca, or the homotopy pre-stretch) from p_start to p_target,
     ``make(p)`` giving the Problem.  Secant predictor; the step doubles after a
@@ -325,6 +325,12 @@ def _march(make, x_start, p_start, p_target, first_step, max_step, tol, vol_tol,
     tot_it = tot_gm = 0
     hist: list = []
     direction = np.sign(p_target - p_start) or 1.0
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+        bar = tqdm(total=abs(p_target - p_start), desc=f"{label} -> {p_target:g}",
+                   unit=label, leave=False, bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} "
+                   "[{elapsed}<{remaining}]")
     while True:
         p_k = par + direction * step
         if direction * (p_k - p_target) > -1e-12 * max(1.0, abs(p_target)):
@@ -341,14 +347,20 @@ def _march(make, x_start, p_start, p_target, first_step, max_step, tol, vol_tol,
         hist += nw.history
         last = (xn, m, conv, reason, umax, verr)
         if conv:
+            if bar is not None:
+                bar.update(abs(p_k - par))
             xp, parp = x, par
             x, par = xn, p_k
             if p_k == p_target:
+                if bar is not None:
+                    bar.close()
                 return (*last, tot_it, tot_gm, hist)
             step = min(2.0 * step, max_step)
         else:
             step *= 0.5
             if step < min_step:
+                if bar is not None:
+                    bar.close()
                 reason = f"{reason} (continuation in {label} stalled at {par:.6g}; no " \
                          f"steady state found at {p_k:.6g})"
                 return (xn, m, False, reason, umax, verr, tot_it, tot_gm, hist)
@@ -357,7 +369,8 @@ def _march(make, x_start, p_start, p_target, first_step, max_step, tol, vol_tol,
 def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,
           initial: State | None = None, tol: float = 1e-6, vol_tol: float = 1e-6,
           max_newton: int = 12, gmres_tol: float = 1e-3, ca_step: float = 0.5,
-          prestretch: float = 1.1, direct_ca: float = 0.02, verbose: bool = False) -> State:
+          prestretch: float = 1.1, direct_ca: float = 0.02, verbose: bool = False,
+          progress: bool = False) -> State:
     """Steady state of a capsule (law, C) in planar extension at capillary
     number Ca = mu G a / Gs.
 
@@ -389,6 +402,7 @@ def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,
         x0 = prob.mesh.X.copy()
         start, first = 0.0, 0.02
     args = (tol, vol_tol, max_newton, gmres_tol, verbose)
+    kw = dict(progress=progress)
     if prob.Ca == start and initial is None:
         out = (x0, 0.0, True, "converged", 0.0,
                abs(area_volume(prob.mesh, x0)[1] - V0) / V0, 0, 0, [])
@@ -396,14 +410,15 @@ def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,
         # homotopy: pre-tensed membrane from Ca = 0 to Ca, then release the
         # pre-stretch; avoids the compressed (wrinkling-prone) low-Ca states
         pre = prob.with_(prestretch=prestretch)
-        out = _march(lambda c: pre.with_(Ca=c), x0, 0.0, prob.Ca, 0.1, ca_step, *args)
+        out = _march(lambda c: pre.with_(Ca=c), x0, 0.0, prob.Ca, 0.1, ca_step, *args, **kw)
         if out[2]:
             n_it, n_gm, h0 = out[6], out[7], out[8]
             out = _march(lambda a: prob.with_(prestretch=a), out[0], prestretch, 1.0,
-                         prestretch - 1.0, prestretch - 1.0, *args, label="prestretch")
+                         prestretch - 1.0, prestretch - 1.0, *args, label="prestretch", **kw)
             out = (*out[:6], out[6] + n_it, out[7] + n_gm, h0 + out[8])
     else:
-        out = _march(lambda c: prob.with_(Ca=c), x0, start, prob.Ca, first, ca_step, *args)
+        out = _march(lambda c: prob.with_(Ca=c), x0, start, prob.Ca, first, ca_step, *args,
+                     **kw)
     xn, m, conv, reason, umax, verr, its, gm, hist = out
     return State(law=prob.law, C=prob.C, Ca=prob.Ca, resolution=res, x=xn, converged=conv,
                  reason=reason, residual=float(umax), volume_error=float(verr),

@@ -53,7 +53,7 @@ def _element_fields(mesh: OctantMesh, x: np.ndarray):
 
 
 def default_quadrature_order(mesh: OctantMesh) -> int:
-    return mesh.n + 6
+    return mesh.n + 4
 
 
 def plan_single_layer(mesh: OctantMesh, x: np.ndarray, near: float = 0.6,
