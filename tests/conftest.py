@@ -7,7 +7,7 @@ from capscale.solver.surface import Reference
 
 @pytest.fixture(scope="session")
 def mesh8():
-    return build_mesh(8)
+    return build_mesh((8, 1, 1.0))
 
 
 @pytest.fixture(scope="session")

@@ -26,7 +26,7 @@ def test_area_and_volume_converge_spectrally(res):
 def test_area_error_decreases_exponentially():
     errs = []
     for order in (4, 6, 8, 10):
-        m = build_mesh(order)
+        m = build_mesh((order, 1, 1.0))
         errs.append(abs(area_volume(m, m.X)[0] - 4 * np.pi))
     errs = np.array(errs)
     assert np.all(errs[1:] < errs[:-1] * 0.1) or errs[-1] < 1e-13
@@ -42,7 +42,8 @@ def test_unfold_closes_the_surface(mesh8):
 
 def test_resolution_parsing_and_errors():
     assert Resolution.parse("10,2,1.5") == Resolution(10, 2, 1.5)
-    assert Resolution.parse(12) == Resolution(12, 1, 1.0)
+    assert Resolution.parse(12) == Resolution(12, 1, Resolution.tip)
+    assert Resolution.parse("12,1,1") == Resolution(12, 1, 1.0)
     for bad in ("x", (3,), (8, 0), (8, 1, 0.5), "8,1.5"):
         with pytest.raises(ValueError):
             Resolution.parse(bad)

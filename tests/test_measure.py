@@ -21,7 +21,8 @@ def ellipsoid_area(a, b, c):
 
 @pytest.fixture(scope="module")
 def mesh12():
-    return build_mesh(12)
+    """The solver's default discretisation."""
+    return build_mesh()
 
 
 @pytest.mark.parametrize("abc", [(1.8, 0.6, 1 / 1.08), (1.3, 0.9, 0.7), (2.5, 0.5, 0.8)])

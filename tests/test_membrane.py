@@ -70,7 +70,7 @@ def test_isotropic_inflation_load_is_laplace_spectrally():
     T, _ = skalak_tensions(R, R, C)
     errs = []
     for order in (6, 8, 10, 12):
-        m = build_mesh(order)
+        m = build_mesh((order, 1, 1.0))
         f = membrane_traction(m, Reference.of(m), R * m.X, "skalak", C)
         errs.append(np.abs(f - 2 * T / R * m.X).max() / (2 * T / R))
     assert errs[-1] < 1e-7

@@ -18,7 +18,7 @@ def _normals(mesh, x):
 def test_octant_images_equal_full_surface_sum(mesh8):
     """The 8-fold image folding is exact: same numbers as integrating all
     eight octants explicitly, on a non-spherical shape, to round-off."""
-    mesh = build_mesh(6)
+    mesh = build_mesh((6, 1, 1.0))
     x = ellipsoid(mesh, 1.6, 0.7, 1 / (1.6 * 0.7))
     f = np.sin(3 * x) * np.cos(x[:, ::-1]) * (~mesh.fixed)   # a symmetric field
     f[:, 0] *= np.sign(x[:, 0] + 1e-300)
@@ -36,7 +36,7 @@ def test_octant_images_equal_full_surface_sum(mesh8):
 @pytest.mark.parametrize("order,tol", [(8, 1e-5), (12, 2e-6)])
 def test_uniform_normal_traction_gives_no_flow(order, tol):
     """int_S S(x0 - x) . n dS = 0 for any closed surface (a uniform pressure)."""
-    mesh = build_mesh(order)
+    mesh = build_mesh((order, 1, 1.0))
     for x in (mesh.X, ellipsoid(mesh, 1.8, 0.6, 1 / 1.08)):
         n = _normals(mesh, x)
         u = (single_layer_matrix(mesh, x) @ n.ravel()).reshape(-1, 3)
@@ -48,7 +48,7 @@ def test_uniform_traction_translates_sphere():
     the surface, so u = -(1/8 pi mu) (16 pi a/3) f = -(2a/3mu) f, i.e. the
     Stokes drag F = 6 pi mu a U with F = 4 pi a^2 f.  Not mirror-symmetric, so
     it is done on the unfolded surface."""
-    mesh = build_mesh(6)
+    mesh = build_mesh((6, 1, 1.0))
     full, xf, _ = unfold(mesh)
     f = np.tile([0.3, -0.5, 0.8], (full.n_nodes, 1))
     A = single_layer_matrix(full, xf, images=IMAGES[:1])
@@ -59,7 +59,7 @@ def test_uniform_traction_translates_sphere():
 def test_rigid_sphere_in_planar_extension():
     """Held fixed in u_inf = E x, a sphere carries the traction 5 mu E.n; the
     single layer of it must cancel u_inf on the surface exactly."""
-    mesh = build_mesh(10)
+    mesh = build_mesh((10, 1, 1.0))
     x = mesh.X
     E = np.diag([1.0, -1.0, 0.0])
     f = 5.0 * (x @ E)
@@ -72,7 +72,7 @@ def test_spectral_convergence_of_singular_quadrature():
     magnitude as the order grows (spectral, not algebraic)."""
     errs = []
     for order in (4, 6, 8, 10):
-        mesh = build_mesh(order)
+        mesh = build_mesh((order, 1, 1.0))
         x = ellipsoid(mesh, 1.5, 0.75, 1 / 1.125)
         n = _normals(mesh, x)
         u = (single_layer_matrix(mesh, x) @ n.ravel()).reshape(-1, 3)

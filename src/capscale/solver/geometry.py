@@ -31,19 +31,20 @@ IMAGES = np.array(
 @dataclass(frozen=True)
 class Resolution:
     """Discretisation of one octant: polynomial ``order``, ``nsub`` x ``nsub``
-    elements per quarter cube face, and the tip-clustering factor ``tip``."""
+    elements per quarter cube face, and the tip-clustering factor ``tip``
+    (default 8: the pointed edges at +-x need it, see the convergence notes)."""
 
-    order: int = 12
+    order: int = 14
     nsub: int = 1
-    tip: float = 1.0
+    tip: float = 8.0
 
     def __post_init__(self):
         if not (isinstance(self.order, (int, np.integer)) and 4 <= self.order <= 40):
             raise ValueError(f"resolution order must be an integer in [4, 40], got {self.order!r}")
         if not (isinstance(self.nsub, (int, np.integer)) and 1 <= self.nsub <= 6):
             raise ValueError(f"resolution nsub must be an integer in [1, 6], got {self.nsub!r}")
-        if not (np.isfinite(self.tip) and 1.0 <= self.tip <= 10.0):
-            raise ValueError(f"resolution tip factor must be in [1, 10], got {self.tip!r}")
+        if not (np.isfinite(self.tip) and 1.0 <= self.tip <= 20.0):
+            raise ValueError(f"resolution tip factor must be in [1, 20], got {self.tip!r}")
 
     @classmethod
     def parse(cls, value) -> "Resolution":
@@ -65,7 +66,7 @@ class Resolution:
         if isinstance(value, (tuple, list)) and 1 <= len(value) <= 3:
             order = int(value[0])
             nsub = int(value[1]) if len(value) > 1 else 1
-            tip = float(value[2]) if len(value) > 2 else 1.0
+            tip = float(value[2]) if len(value) > 2 else cls.tip
             if order != value[0] or nsub != (value[1] if len(value) > 1 else 1):
                 raise ValueError(f"order and nsub must be integers: {value!r}")
             return cls(order, nsub, tip)

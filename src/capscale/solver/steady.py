@@ -282,17 +282,25 @@ class _Newton:
 def resample(state: State, resolution) -> np.ndarray:
     """Evaluate a state's surface interpolant at the material points (the
     reference nodes) of another resolution: continuation across resolutions,
-    and resampling for measurement checks (the same elements at a higher
-    order reproduce the same polynomial surface)."""
+    and resampling for measurement checks.  With the same elements (nsub and
+    tip) the new nodes sit at known parameters and the same polynomial surface
+    is reproduced exactly; otherwise each new node is located on the old
+    reference interpolant by projection."""
+    from .spectral import lagrange_matrix
+
     old = state.mesh
     new = build_mesh(resolution)
+    Xo = old.gather(state.x)
+    out = np.empty_like(new.X)
+    if (old.resolution.nsub, old.resolution.tip) == (new.resolution.nsub, new.resolution.tip):
+        L = lagrange_matrix(old.xi, new.xi)
+        xe = np.einsum("pk,ql,eklc->epqc", L, L, Xo)
+        out[new.conn.ravel()] = xe.reshape(-1, 3)
+        return np.where(new.fixed, 0.0, out)
     Xe = np.ascontiguousarray(old.gather(old.X))
     T1, T2 = tangents(old, Xe)
     T1 = np.ascontiguousarray(T1)
     T2 = np.ascontiguousarray(T2)
-    Xo = old.gather(state.x)
-    from .spectral import lagrange_matrix
-    out = np.empty_like(new.X)
     for i, P in enumerate(new.X):
         best = None
         for e in range(old.n_elements):
