@@ -31,12 +31,12 @@ def median_time(fn, repeats):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--resolution", default="12")
+    ap.add_argument("--resolution", default=None, help="default: the solver's default")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--branch", action="store_true", help="also time the C=1 branch to Ca=3")
     ap.add_argument("--json", default=None, help="write results to this file")
     a = ap.parse_args()
-    out = {"resolution": a.resolution, "numba_threads": os.environ.get("NUMBA_NUM_THREADS")}
+    out = {"resolution": capscale.Resolution.parse(a.resolution).as_tuple(), "numba_threads": os.environ.get("NUMBA_NUM_THREADS")}
     base = capscale.solve("skalak", 1.0, 1.0, resolution=a.resolution)
     assert base.converged, base.reason
     prob = Problem.make("skalak", 1.0, 1.0, a.resolution)

@@ -90,6 +90,9 @@ def test_real_state_invariant_under_resampling_and_cli(tmp_path):
     fine = State(**{**st.__dict__, "resolution": capscale.Resolution(12),
                     "x": resample(st, 12)})
     b = measure(fine)
+    from capscale.analysis.measure import table
+    df = table([a, b])
+    assert list(df["order"]) == [8, 12] and "tau_max_point_z" in df and df["Lc"].notna().all()
     for key in ("Lc", "Sc", "Wc", "area_ratio", "volume_ratio", "C_xy", "C_xz"):
         assert getattr(b, key) == pytest.approx(getattr(a, key), rel=1e-8, abs=1e-10), key
     # command line: a record with provenance; a failed state is refused

@@ -169,6 +169,24 @@ class Measurements:
                 d[k] = [float(t) for t in v]
         return d
 
+    def to_row(self) -> dict:
+        """Flat dict (points and directions split into _x, _y, _z columns)."""
+        d = {}
+        for k, v in asdict(self).items():
+            if isinstance(v, tuple):
+                for a, t in zip(AXES, v):
+                    d[f"{k}_{a}"] = float(t)
+            else:
+                d[k] = v
+        return d
+
+
+def table(measurements) -> "pandas.DataFrame":  # noqa: F821
+    """A tidy pandas table, one row per steady state."""
+    import pandas as pd
+
+    return pd.DataFrame([m.to_row() for m in measurements])
+
 
 def _tension_along(ms: dict, i: int, direction: np.ndarray) -> float:
     """Normal tension t.tau.t at node i along a unit tangent direction."""
