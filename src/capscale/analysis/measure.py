@@ -194,7 +194,8 @@ def _tension_along(ms: dict, i: int, direction: np.ndarray) -> float:
     return float(direction @ T @ direction)
 
 
-def measure_shape(mesh: OctantMesh, x: np.ndarray, law: str, C: float, ref: Reference | None = None):
+def measure_shape(mesh: OctantMesh, x: np.ndarray, law: str, C: float,
+                  ref: Reference | None = None):
     """Measure a shape given by octant node positions (no provenance)."""
     if not np.all(np.isfinite(x)):
         raise MeasurementError("node positions contain NaN or infinity")

@@ -11,8 +11,9 @@ cluster.
 
 ``tip`` >= 1 optionally moves nodes towards the +-x poles by a smooth
 symmetric remapping of the polar angle about the x axis (``_to_sphere``),
-which refines the pointed edges that develop at high Ca.  Nodes are material points: these are their positions on
-the reference (undeformed) sphere of radius 1.
+which refines the pointed edges that develop at high Ca.  Nodes are material
+points: these are their positions on the reference (undeformed) sphere of
+radius 1.
 """
 from __future__ import annotations
 
@@ -218,7 +219,6 @@ def unfold(mesh: OctantMesh, x: np.ndarray | None = None):
     index) with ``index[s, i]`` the full-mesh node of octant node i in image s.
     Used to check the symmetry folding and to export shapes."""
     x = mesh.X if x is None else x
-    E, n = mesh.n_elements, mesh.n
     pts, ref, conns, faces = [], [], [], []
     for s, R in enumerate(IMAGES):
         c = mesh.conn + s * mesh.n_nodes

@@ -115,7 +115,8 @@ class State:
                 meta = json.loads(str(z["meta"]))
                 x = np.array(z["x"], dtype=float)
         except Exception as exc:  # zip errors, missing keys, bad json
-            raise StateFileError(f"{path}: not a capscale state file ({exc.__class__.__name__})") from exc
+            raise StateFileError(f"{path}: not a capscale state file "
+                                 f"({exc.__class__.__name__})") from exc
         if meta.get("format") != STATE_FORMAT:
             raise StateFileError(f"{path}: unknown state format {meta.get('format')!r}")
         res = Resolution(*[t(v) for t, v in zip((int, int, float), meta["resolution"])])

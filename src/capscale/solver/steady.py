@@ -103,7 +103,6 @@ def _fold_check(prob: Problem, x) -> str | None:
     ratio = J / prob.ref.sqrtG
     if ratio.min() <= 1e-3:
         return f"element folding (min area ratio {ratio.min():.2e})"
-    _, t_eta = tangents(prob.mesh, prob.mesh.gather(x))
     return None
 
 
