@@ -229,6 +229,11 @@ class _Newton:
                 break
             if it == self.max_newton:
                 break
+            if len(self.history) >= 5 and self.history[-1] > 0.3 * self.history[-4]:
+                # three Newton steps gained less than a factor 3: give up early
+                # (the continuation then halves its step), do not burn iterations
+                reason = "Newton stagnated"
+                break
             if lu is None or self._last_gmres > 10:
                 lu = self.preconditioner(x, info["A"], info["nu"])
             Rn = np.linalg.norm(R)
