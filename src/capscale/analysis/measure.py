@@ -23,7 +23,7 @@ from scipy.optimize import minimize
 from ..solver.geometry import OctantMesh, build_mesh
 from ..solver.spectral import lagrange_matrix
 from ..solver.state import State, StateFileError
-from ..solver.surface import Reference, membrane_state
+from ..solver.surface import Reference, gauss_surface, membrane_state
 
 AXES = "xyz"
 
@@ -74,7 +74,6 @@ def extent(mesh: OctantMesh, x: np.ndarray, axis: int):
 def _section_edge(mesh: OctantMesh, node: int, plane_axis: int):
     """An element edge through ``node`` lying in the plane x_plane_axis = 0,
     as (element, node indices along the edge starting at ``node``)."""
-    n = mesh.n
     for e in range(mesh.n_elements):
         c = mesh.conn[e]
         edges = [c[:, 0], c[:, -1], c[0, :], c[-1, :]]
@@ -85,8 +84,7 @@ def _section_edge(mesh: OctantMesh, node: int, plane_axis: int):
                 return e, ed
             if ed[-1] == node:
                 return e, ed[::-1]
-    raise MeasurementError(f"no element edge through node {node} in plane {AXES[plane_axis]}=0"
-                           f" (n={n})")
+    raise MeasurementError(f"no element edge through node {node} in plane {AXES[plane_axis]}=0")
 
 
 def section_curvature(mesh: OctantMesh, x: np.ndarray, node: int, plane_axis: int) -> float:
@@ -110,20 +108,9 @@ def surface_integrals(mesh: OctantMesh, x: np.ndarray, q: int | None = None):
     """Area and volume of the whole closed surface, integrated over the
     interpolant with a q x q Gauss rule per element (q = 3 n by default), so
     the result does not depend on where the nodes sit."""
-    from ..solver.spectral import gauss
-
-    q = q or max(3 * mesh.n, 30)
-    g, w = gauss(q)
-    L = lagrange_matrix(mesh.xi, g)
-    dL = L @ mesh.D
-    xe = mesh.gather(x)
-    X = np.einsum("pk,ql,eklc->epqc", L, L, xe)
-    T1 = np.einsum("pk,ql,eklc->epqc", dL, L, xe)
-    T2 = np.einsum("pk,ql,eklc->epqc", L, dL, xe)
-    nrm = np.cross(T1, T2)
-    W = np.outer(w, w)[None]
-    area = 8.0 * float(np.sum(np.linalg.norm(nrm, axis=-1) * W))
-    vol = 8.0 / 3.0 * float(np.sum(np.einsum("epqc,epqc->epq", X, nrm) * W))
+    _, X, dA = gauss_surface(mesh, mesh.gather(x), q or max(3 * mesh.n, 30))
+    area = 8.0 * float(np.sum(np.linalg.norm(dA, axis=-1)))
+    vol = 8.0 / 3.0 * float(np.sum(X * dA))
     return area, vol
 
 

@@ -40,7 +40,7 @@ V0 = 4.0 * np.pi / 3.0
 # Quadrature of the shape-derivative term dA[v] f in Jacobian products: only the
 # singular (own-element) pairs by a low-order polar rule, GLL elsewhere.  It
 # only has to be accurate enough for GMRES to find a good Newton direction.
-_CHEAP: dict | None = None
+JACOBIAN_QUADRATURE = dict(near=1e-9, polar=1e-9, q=8, q_up=8)
 EXTENSION = np.array([1.0, -1.0, 0.0])
 
 
@@ -81,11 +81,13 @@ class Problem:
     def traction(self, x):
         return membrane_traction(self.mesh, self.ref, x, self.law, self.C)
 
-    def velocity(self, x, plan=None, A=None):
-        """Membrane velocity u(x) at every octant node (nn, 3)."""
+    def velocity(self, x, plan=None, A=None, f=None):
+        """Membrane velocity u(x) at every octant node (nn, 3), eq. (2.1)
+        with lambda = 1; A and f may be passed when already computed."""
         if A is None:
             A = single_layer_matrix(self.mesh, x, plan)
-        f = self.traction(x)
+        if f is None:
+            f = self.traction(x)
         return self.Ca * x * EXTENSION - (A @ f.ravel()).reshape(-1, 3) / (8.0 * np.pi)
 
 
@@ -132,16 +134,20 @@ class _Newton:
         x[self.free] = z[:-1]
         return x.reshape(-1, 3), float(z[-1])
 
+    @property
+    def scale(self) -> float:
+        """Velocity scale G a (= Ca in units Gs/mu)."""
+        return max(self.p.Ca, 1e-12)
+
     def residual(self, z, plan):
         x, m = self.unpack(z)
         A = single_layer_matrix(self.mesh, x, plan)
         f = self.p.traction(x)
-        u = self.p.Ca * x * EXTENSION - (A @ f.ravel()).reshape(-1, 3) / (8.0 * np.pi)
+        u = self.p.velocity(x, A=A, f=f)
         _, _, _, nrm, _ = element_geometry(self.mesh, x)
         nu = nodal_normals(self.mesh, nrm)
         _, vol = area_volume(self.mesh, x)
-        scale = max(self.p.Ca, 1e-12)
-        R = np.concatenate([(u + m * nu).ravel()[self.free] / scale, [(vol - V0) / V0]])
+        R = np.concatenate([(u + m * nu).ravel()[self.free] / self.scale, [(vol - V0) / V0]])
         return R, dict(u=u, A=A, f=f, nu=nu, vol=vol)
 
     def _jacobian_action(self, z, info, cheap):
@@ -149,7 +155,7 @@ class _Newton:
         A, f, nu = info["A"], info["f"], info["nu"]
         Af0 = (single_layer_matrix(self.mesh, x, cheap) @ f.ravel()).reshape(-1, 3)
         vol = info["vol"]
-        scale = max(self.p.Ca, 1e-12)
+        scale = self.scale
         znorm = np.linalg.norm(z)
 
         def jv(v):
@@ -177,7 +183,7 @@ class _Newton:
         AK = (K.T @ A.T).T  # dense (3nn, 3nn)
         J = -AK[np.ix_(fr, fr)] / (8.0 * np.pi)
         J[np.diag_indices_from(J)] += p.Ca * np.tile(EXTENSION, self.mesh.n_nodes)[fr]
-        scale = max(p.Ca, 1e-12)
+        scale = self.scale
         P = np.zeros((self.nf + 1, self.nf + 1))
         P[:-1, :-1] = J / scale
         P[:-1, -1] = nu.ravel()[fr] / scale
@@ -211,7 +217,7 @@ class _Newton:
             if not np.all(np.isfinite(R)):
                 reason = "non-finite residual"
                 break
-            scale = max(self.p.Ca, 1e-12)
+            scale = self.scale
             m_now = float(z[-1])
             umax = float(np.abs(info["u"] + m_now * info["nu"]).max()) / scale
             verr = abs(info["vol"] - V0) / V0
@@ -241,8 +247,7 @@ class _Newton:
             # with the exact (stored) operator A for the elastic part and a
             # cheaper quadrature only for the shape derivative dA[v] f; the
             # Newton fixed point is set by the full-accuracy residual.
-            cheap = plan_single_layer(self.mesh, x, **(_CHEAP or dict(
-                near=1e-9, polar=1e-9, q=8, q_up=8)))
+            cheap = plan_single_layer(self.mesh, x, **JACOBIAN_QUADRATURE)
             jv = self._jacobian_action(z, info, cheap)
             Jop = spla.LinearOperator((z.size, z.size), matvec=jv)
             Mop = spla.LinearOperator((z.size, z.size),
@@ -343,39 +348,39 @@ def _march(make, x_start, p_start, p_target, first_step, max_step, tol, vol_tol,
         bar = tqdm(total=abs(p_target - p_start), desc=f"{label} -> {p_target:g}",
                    unit=label, leave=False, bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} "
                    "[{elapsed}<{remaining}]")
-    while True:
-        p_k = par + direction * step
-        if direction * (p_k - p_target) > -1e-12 * max(1.0, abs(p_target)):
-            p_k = p_target
-        guess = x
-        if xp is not None and par != parp:
-            guess = x + (x - xp) * (p_k - par) / (par - parp)
-        if verbose:
-            print(f" {label} = {p_k:.6g} (step {step:.3g})")
-        nw = _Newton(make(p_k), guess, tol, vol_tol, max_newton, gmres_tol, verbose)
-        xn, m, conv, reason, umax, verr, it = nw.run()
-        tot_it += it
-        tot_gm += nw.n_gmres
-        hist += nw.history
-        last = (xn, m, conv, reason, umax, verr)
-        if conv:
-            if bar is not None:
-                bar.update(abs(p_k - par))
-            xp, parp = x, par
-            x, par = xn, p_k
-            if p_k == p_target:
+    try:
+        while True:
+            p_k = par + direction * step
+            if direction * (p_k - p_target) > -1e-12 * max(1.0, abs(p_target)):
+                p_k = p_target
+            guess = x
+            if xp is not None and par != parp:
+                guess = x + (x - xp) * (p_k - par) / (par - parp)
+            if verbose:
+                print(f" {label} = {p_k:.6g} (step {step:.3g})")
+            nw = _Newton(make(p_k), guess, tol, vol_tol, max_newton, gmres_tol, verbose)
+            xn, m, conv, reason, umax, verr, it = nw.run()
+            tot_it += it
+            tot_gm += nw.n_gmres
+            hist += nw.history
+            last = (xn, m, conv, reason, umax, verr)
+            if conv:
                 if bar is not None:
-                    bar.close()
-                return (*last, tot_it, tot_gm, hist)
-            step = min(2.0 * step, max_step)
-        else:
-            step *= 0.5
-            if step < min_step:
-                if bar is not None:
-                    bar.close()
-                reason = f"{reason} (continuation in {label} stalled at {par:.6g}; no " \
-                         f"steady state found at {p_k:.6g})"
-                return (xn, m, False, reason, umax, verr, tot_it, tot_gm, hist)
+                    bar.update(abs(p_k - par))
+                xp, parp = x, par
+                x, par = xn, p_k
+                if p_k == p_target:
+                    return (*last, tot_it, tot_gm, hist)
+                step = min(2.0 * step, max_step)
+            else:
+                step *= 0.5
+                if step < min_step:
+                    reason = f"{reason} (continuation in {label} stalled at {par:.6g}; no " \
+                             f"steady state found at {p_k:.6g})"
+                    return (xn, m, False, reason, umax, verr, tot_it, tot_gm, hist)
+    finally:
+        if bar is not None:
+            bar.close()
 
 
 def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,

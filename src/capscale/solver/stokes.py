@@ -24,8 +24,8 @@ import numpy as np
 
 from .geometry import IMAGES, OctantMesh
 from .kernels import classify_pairs, far_field_matrix, near_field_matrix
-from .spectral import gauss, lagrange_matrix
-from .surface import tangents
+from .spectral import gauss
+from .surface import gauss_surface, tangents
 
 
 @dataclass
@@ -88,12 +88,11 @@ def single_layer_matrix(mesh: OctantMesh, x: np.ndarray,
     A = np.zeros((nn, 3, nn, 3))
     far_field_matrix(x, xe, J, mesh.conn, mesh.wq, plan.excl, images, A)
     gr, wr = gauss(plan.q)
-    gu, wu = gauss(plan.q_up)
-    Lq = lagrange_matrix(mesh.xi, gu)
-    Xq = np.einsum("pk,ql,eklc->epqc", Lq, Lq, xe)
-    T1 = np.einsum("pk,ql,eklc->epqc", Lq, Lq, t1)
-    T2 = np.einsum("pk,ql,eklc->epqc", Lq, Lq, t2)
-    Wq = np.linalg.norm(np.cross(T1, T2), axis=-1) * np.outer(wu, wu)[None]
+    if np.any(plan.rows[:, 6] == 2):
+        Lq, Xq, dA = gauss_surface(mesh, xe, plan.q_up)
+        Wq = np.linalg.norm(dA, axis=-1)
+    else:  # no upsampled pairs (e.g. the low-order Jacobian plan): skip the work
+        Lq, Xq, Wq = np.zeros((1, mesh.n)), np.zeros((1, 1, 1, 3)), np.zeros((1, 1, 1))
     near_field_matrix(x, xe, t1, t2, mesh.conn, mesh.xi, mesh.bw, plan.rows, plan.offsets,
                       images, np.asarray(gr), np.asarray(wr), np.asarray(gr), np.asarray(wr),
                       np.ascontiguousarray(Xq), np.ascontiguousarray(Wq), Lq, A)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from .geometry import IMAGES, OctantMesh
+from .geometry import OctantMesh
 from .membrane import LAWS, all_element_loads, element_load_jacobian
 
 
@@ -145,19 +145,19 @@ def membrane_stiffness(mesh: OctantMesh, ref: Reference, x: np.ndarray, law: str
     return K
 
 
-def full_surface(mesh: OctantMesh, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """All eight images: points (8*nn, 3) and quadrilateral-element connectivity
-    (8*E, n, n) with orientation kept outward (images with an odd number of
-    reflections have their element axes swapped)."""
-    pts, conns = [], []
-    nn = mesh.n_nodes
-    for s, R in enumerate(IMAGES):
-        pts.append(x * R)
-        c = mesh.conn + s * nn
-        if np.prod(R) < 0:
-            c = c.transpose(0, 2, 1)
-        conns.append(c)
-    return np.concatenate(pts), np.concatenate(conns)
+def gauss_surface(mesh: OctantMesh, xe: np.ndarray, q: int):
+    """The element interpolants sampled on a q x q Gauss rule: Lagrange matrix
+    L (q, n), points (E, q, q, 3) and weighted area vectors n dA (E, q, q, 3)
+    (so |n dA| summed is the area)."""
+    from .spectral import gauss, lagrange_matrix
+
+    g, w = gauss(q)
+    L = lagrange_matrix(mesh.xi, g)
+    dL = L @ mesh.D
+    X = np.einsum("pk,ql,eklc->epqc", L, L, xe)
+    T1 = np.einsum("pk,ql,eklc->epqc", dL, L, xe)
+    T2 = np.einsum("pk,ql,eklc->epqc", L, dL, xe)
+    return L, X, np.cross(T1, T2) * np.outer(w, w)[None, :, :, None]
 
 
 def _symmetrise_nodal_tensors(mesh: OctantMesh, T: np.ndarray) -> np.ndarray:
