@@ -4,7 +4,7 @@ VENV    ?= .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
-.PHONY: install demo test test-slow bench clean
+.PHONY: install demo test test-slow bench data table convergence figures book clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -29,6 +29,47 @@ test-slow: $(STAMP)
 ## bench: single-threaded benchmarks (numbers quoted in notes)
 bench: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python benchmarks/bench_solver.py
+
+## data: the dataset of steady states (all branches of data/sweep.toml, the
+## synthetic experiment of data/synthetic.toml and the small-deformation states;
+## resumable: finished states are kept), the tables, and the convergence study
+data: $(STAMP)
+	$(BIN)/capscale sweep data/sweep.toml --out data/states --progress
+	$(BIN)/capscale sweep data/synthetic.toml --out data/synthetic --progress
+	$(BIN)/capscale sweep data/small_deformation.toml --out data/small --progress
+	$(MAKE) table
+	test -f data/convergence.parquet || $(MAKE) convergence
+
+## convergence: resolution study of C = 1 (orders 10, 14, 18) from the dataset's states
+convergence: $(STAMP)
+	NUMBA_NUM_THREADS=1 $(BIN)/python benchmarks/convergence_study.py --C 1 --Ca 0.5 1 2 3 \
+	    --resolutions 10,1,8 14,1,8 18,1,8 --from-states data/states/skalak_C1 \
+	    --parquet data/convergence.parquet
+
+## table: measure the committed states into data/steady_states.parquet
+table: $(STAMP)
+	$(BIN)/capscale table data/states --out data/steady_states.parquet --failures data/failures.csv
+	$(BIN)/capscale table data/synthetic --out data/synthetic.parquet
+	$(BIN)/capscale table data/small --out data/small_deformation.parquet
+
+## figures: every figure of the paper from the committed dataset (seconds; no solving)
+figures: $(STAMP)
+	$(BIN)/capscale figures --out figures
+
+BOOK_STAMP := $(VENV)/.book-installed
+$(BOOK_STAMP): pyproject.toml $(STAMP)
+	$(BIN)/python -m pip install --quiet -e ".[test,book]"
+	touch $(BOOK_STAMP)
+
+MATHJAX := book/_vendor/mathjax/tex-chtml.js
+$(MATHJAX):
+	mkdir -p build/npm book/_vendor/mathjax
+	npm install --silent --no-audit --no-fund --prefix build/npm mathjax@3
+	cp -r build/npm/node_modules/mathjax/es5/* book/_vendor/mathjax/
+
+## book: the Jupyter Book report (offline; warnings are errors) -> book/_build/html
+book: $(BOOK_STAMP) $(MATHJAX)
+	$(BIN)/jupyter-book build book --warningiserror --keep-going
 
 clean:
 	find . -name '*.nbi' -delete -o -name '*.nbc' -delete

@@ -1,13 +1,21 @@
 """Single-threaded solver benchmarks (run with NUMBA_NUM_THREADS=1; `make bench`).
 
 Reports medians over repeats of:
-* one operator assembly (the velocity evaluation) and its pair-interaction rate,
-* one continuation step Ca -> Ca + 0.25 (Skalak C = 1) from a converged state,
-* optionally (--branch) the whole C = 1 branch Ca = 0.25 ... 3 by continuation.
+* one operator assembly (= one velocity evaluation) and its pair-interaction rate,
+  with the time split by quadrature tier (GLL far field, singular, near polar,
+  upsampled Gauss),
+* one continuation step Ca 1 -> 1.25 (Skalak C = 1) from the converged Ca = 1
+  state, with the secant predictor through Ca = 0.75 as in a sweep,
+* optionally (--branch) the C = 1 branch Ca = 0.25 ... 3 by continuation from the
+  Ca = 0.25 state (as `capscale sweep` does), and the Ca = 0.25 solve from the sphere.
+
+The starting states are the dataset's (data/states/skalak_C1) when their
+resolution matches, otherwise they are solved first (not timed).
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import statistics
@@ -16,6 +24,7 @@ import time
 import numpy as np
 
 import capscale
+from capscale.dataset import data_dir
 from capscale.solver.steady import Problem
 from capscale.solver.stokes import plan_single_layer, single_layer_matrix
 
@@ -29,6 +38,15 @@ def median_time(fn, repeats):
     return statistics.median(ts)
 
 
+def start_state(Ca, res):
+    f = data_dir() / "states" / "skalak_C1" / f"Ca_{Ca:.5f}.npz"
+    if f.is_file():
+        st = capscale.load(f)
+        if st.resolution == res:
+            return st
+    return capscale.solve("skalak", 1.0, Ca, resolution=res)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--resolution", default=None, help="default: the solver's default")
@@ -36,39 +54,55 @@ def main():
     ap.add_argument("--branch", action="store_true", help="also time the C=1 branch to Ca=3")
     ap.add_argument("--json", default=None, help="write results to this file")
     a = ap.parse_args()
-    out = {"resolution": capscale.Resolution.parse(a.resolution).as_tuple(), "numba_threads": os.environ.get("NUMBA_NUM_THREADS")}
-    base = capscale.solve("skalak", 1.0, 1.0, resolution=a.resolution)
-    assert base.converged, base.reason
-    prob = Problem.make("skalak", 1.0, 1.0, a.resolution)
+    res = capscale.Resolution.parse(a.resolution)
+    out = {"resolution": res.as_tuple(), "numba_threads": os.environ.get("NUMBA_NUM_THREADS")}
+    base, prev = start_state(1.0, res), start_state(0.75, res)
+    prob = Problem.make("skalak", 1.0, 1.0, res)
     x = base.x
     plan = plan_single_layer(prob.mesh, x)
     single_layer_matrix(prob.mesh, x, plan)  # warm-up / compile
     t_asm = median_time(lambda: single_layer_matrix(prob.mesh, x, plan), a.repeats)
     t_vel = median_time(lambda: prob.velocity(x, plan), a.repeats)
     nn = prob.mesh.n_nodes
-    # pair interactions of the GLL far field + the quadrature points of special pairs
-    far_pairs = int(nn * 8 * prob.mesh.n_elements * prob.mesh.n**2 - plan.excl.sum() * prob.mesh.n**2)
+    n2 = prob.mesh.n**2
+    far_pairs = int(nn * 8 * prob.mesh.n_elements * n2 - plan.excl.sum() * n2)
+    tiers = plan.rows[:, 6]
+    split = {}
+    for t, name in ((0, "singular"), (1, "near_polar"), (2, "upsampled")):
+        rows = plan.rows[tiers == t]
+        counts = np.bincount(rows[:, 0].astype(np.int64), minlength=nn)
+        offs = np.concatenate(([0], np.cumsum(counts))).astype(np.int64)
+        p2 = dataclasses.replace(plan, rows=np.ascontiguousarray(rows), offsets=offs)
+        split[name] = dict(pairs=int(len(rows)),
+                           seconds=median_time(lambda: single_layer_matrix(prob.mesh, x, p2),
+                                               a.repeats))
     out.update(nodes_octant=nn, unknowns=int(prob.mesh.free.sum()) + 1,
                special_pairs=int(plan.n_special), assembly_s=t_asm, velocity_s=t_vel,
-               far_pair_interactions_per_s=far_pairs / t_asm)
+               far_pair_interactions_per_s=far_pairs / t_asm,
+               assembly_by_tier_incl_far_field=split)
     steps = []
     for _ in range(a.repeats):
-        st = capscale.solve("skalak", 1.0, 1.25, initial=base)
+        st = capscale.solve("skalak", 1.0, 1.25, initial=base, previous=prev)
         assert st.converged, st.reason
         steps.append(st.wall_time)
     out["continuation_step_s"] = statistics.median(steps)
     out["continuation_step_newton_gmres"] = [st.iterations, st.linear_iterations]
     if a.branch:
         t = time.perf_counter()
-        st = capscale.solve("skalak", 1.0, 0.25, resolution=a.resolution)
+        st0 = capscale.solve("skalak", 1.0, 0.25, resolution=res)
+        out["from_sphere_Ca0.25_s"] = time.perf_counter() - t
+        t = time.perf_counter()
+        st, p = start_state(0.25, res), None
         branch = [st]
         for Ca in np.arange(0.5, 3.0001, 0.25):
-            st = capscale.solve("skalak", 1.0, float(Ca), initial=st)
+            st, p = capscale.solve("skalak", 1.0, float(Ca), initial=st, previous=p), st
             branch.append(st)
             if not st.converged:
                 break
-        out["branch_s"] = time.perf_counter() - t
-        out["branch"] = [(s.Ca, s.extents()[0], s.residual, s.converged) for s in branch]
+        out["branch_0.25_to_3_s"] = time.perf_counter() - t
+        out["branch"] = [(s.Ca, s.extents()[0], s.residual, s.converged, round(s.wall_time, 1))
+                         for s in branch]
+        out["from_sphere_Lc"] = st0.extents()[0]
     print(json.dumps(out, indent=1))
     if a.json:
         with open(a.json, "w") as fh:

@@ -1,14 +1,17 @@
-"""Resolution convergence of a steady state and of its measurements.
+"""Resolution convergence of steady states and of their measurements.
 
     NUMBA_NUM_THREADS=1 python benchmarks/convergence_study.py --C 1 --Ca 0.5 1 2 3 \
-        --resolutions 14,1,8 18,1,8
+        --resolutions 10,1,8 14,1,8 18,1,8 [--from-states data/states/skalak_C1] \
+        [--parquet data/convergence.parquet]
 
 Each Ca is solved at the first resolution (by continuation along the list of
-Ca), then re-solved at each further resolution from the previous one; prints
-one line of measurements per (Ca, resolution).
+Ca, or from the dataset's state at that Ca with --from-states), then re-solved
+at each further resolution from the previous one; prints one line of
+measurements per (Ca, resolution) and optionally writes them as a table.
 """
 import argparse
 import time
+from pathlib import Path
 
 import capscale
 from capscale.analysis.measure import measure
@@ -23,13 +26,25 @@ def main():
     ap.add_argument("--C", type=float, default=1.0)
     ap.add_argument("--Ca", type=float, nargs="+", default=[0.5, 1.0, 2.0, 3.0])
     ap.add_argument("--resolutions", nargs="+", default=["14,1,8", "18,1,8"])
+    ap.add_argument("--from-states", default=None,
+                    help="folder of a sweep branch: start each Ca from its state there")
+    ap.add_argument("--parquet", default=None, help="write the rows to this parquet file")
     a = ap.parse_args()
     print("Ca resolution seconds residual multiplier " + " ".join(KEYS))
+    rows = []
     branch = None
     for Ca in a.Ca:
         t = time.perf_counter()
-        branch = capscale.solve(a.law, a.C, Ca, resolution=a.resolutions[0], initial=branch)
-        st = branch
+        seed = None
+        if a.from_states:
+            f = Path(a.from_states) / f"Ca_{Ca:.5f}.npz"
+            seed = capscale.load(f) if f.is_file() else None
+        if seed is not None:
+            st = capscale.solve(a.law, a.C, Ca, resolution=a.resolutions[0], initial=seed)
+        else:
+            branch = capscale.solve(a.law, a.C, Ca, resolution=a.resolutions[0],
+                                    initial=branch)
+            st = branch
         for i, res in enumerate(a.resolutions):
             if i:
                 t = time.perf_counter()
@@ -41,8 +56,16 @@ def main():
             vals = " ".join(f"{getattr(m, k):.9g}" for k in KEYS)
             print(f"{Ca:g} {res} {time.perf_counter() - t:.1f} {st.residual:.1e} "
                   f"{st.multiplier:.1e} {vals}", flush=True)
-        if not branch.converged:
+            row = m.to_row()
+            row.update(resolution=res, seconds=time.perf_counter() - t)
+            rows.append(row)
+        if seed is None and branch is not None and not branch.converged:
             break
+    if a.parquet:
+        import pandas as pd
+
+        pd.DataFrame(rows).to_parquet(a.parquet, index=False)
+        print(f"{len(rows)} rows -> {a.parquet}")
 
 
 if __name__ == "__main__":

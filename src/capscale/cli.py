@@ -1,4 +1,4 @@
-"""Command-line interface: ``capscale solve``, ``capscale measure``, ``capscale demo``."""
+"""Command-line interface: ``capscale solve | measure | demo | sweep | table``."""
 from __future__ import annotations
 
 import argparse
@@ -69,6 +69,74 @@ def _cmd_demo(args) -> int:
     return _cmd_solve(ns)
 
 
+def _cmd_sweep(args) -> int:
+    from .sweep import read_spec, run_sweep, summary_of
+
+    branches = read_spec(args.spec, resolution=args.resolution)
+    if args.only:
+        keep = set(args.only)
+        branches = [b for b in branches if b.name in keep]
+        if not branches:
+            raise CLIError(f"--only matches no branch of {args.spec}")
+    progress = sys.stderr.isatty() if args.progress is None else args.progress
+    results = run_sweep(branches, args.out, jobs=args.jobs, scheduler=args.scheduler,
+                        retry_failed=args.retry_failed, progress=progress)
+    for r in results:
+        print(summary_of(r))
+    return 0
+
+
+def _cmd_table(args) -> int:
+    from pathlib import Path
+
+    from .sweep import collect
+
+    progress = sys.stderr.isatty() if args.progress is None else args.progress
+    data, fails = collect(args.states, progress=progress)
+    if data.empty:
+        raise CLIError(f"{args.states}: no steady states found")
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    data.to_parquet(out, index=False)
+    if args.failures:
+        fails.to_csv(args.failures, index=False)
+    print(f"{len(data)} steady states in {data['branch'].nunique()} branches -> {out}"
+          + (f"; {len(fails)} failures -> {args.failures}" if args.failures else ""))
+    return 0
+
+
+def _cmd_figures(args) -> int:
+    from .figures import FIGURES, make_all
+
+    if args.only:
+        bad = [f for f in args.only if f not in FIGURES]
+        if bad:
+            raise CLIError(f"unknown figure(s) {bad}; choose from {list(FIGURES)}")
+    paths = make_all(args.out, data=args.data, only=args.only)
+    print(f"{len(paths)} files -> {args.out}")
+    return 0
+
+
+def _cmd_identify(args) -> int:
+    from .analysis.identify import (ShapeModel, identify, plot_identification,
+                                    read_experiment)
+    from .dataset import load_table
+
+    exp = read_experiment(args.csv, mu=args.mu, a=args.a, scaled=args.scaled,
+                          rel_sigma=args.sigma)
+    model = ShapeModel(load_table(args.data))
+    res = identify(exp, model)
+    if args.json:
+        print(json.dumps(res.to_dict()))
+    else:
+        print(res.summary())
+    if args.plot:
+        plot_identification(exp, model, res, args.plot)
+        if not args.json:
+            print(f"plot -> {args.plot}")
+    return 0 if res.identifiable else 3
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="capscale", description=__doc__)
     p.add_argument("--version", action="version", version=f"capscale {__version__}")
@@ -104,6 +172,51 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--resolution", default="8", help="resolution of the demo (default 8)")
     d.add_argument("--out", default=None, help="write the state (npz)")
     d.set_defaults(func=_cmd_demo)
+
+    w = sub.add_parser("sweep", help="solve branches of steady states (parallel, resumable)")
+    w.add_argument("spec", help="sweep description (TOML), e.g. data/sweep.toml")
+    w.add_argument("--out", required=True, help="folder for the states (one subfolder per branch)")
+    w.add_argument("--jobs", type=int, default=None,
+                   help="local worker processes (default: min(branches, cores))")
+    w.add_argument("--scheduler", default=None,
+                   help="dask.distributed scheduler address: run the branches there")
+    w.add_argument("--resolution", default=None, help="override the file's resolution")
+    w.add_argument("--only", nargs="+", default=None, help="run only these branch names")
+    w.add_argument("--retry-failed", action="store_true",
+                   help="retry Ca values recorded as failures")
+    w.add_argument("--progress", dest="progress", action="store_true", default=None)
+    w.add_argument("--no-progress", dest="progress", action="store_false")
+    w.set_defaults(func=_cmd_sweep)
+
+    t = sub.add_parser("table", help="measure the states of a sweep into one parquet table")
+    t.add_argument("states", help="sweep output folder")
+    t.add_argument("--out", required=True, help="parquet file to write")
+    t.add_argument("--failures", default=None, help="also write the failures (CSV)")
+    t.add_argument("--progress", dest="progress", action="store_true", default=None)
+    t.add_argument("--no-progress", dest="progress", action="store_false")
+    t.set_defaults(func=_cmd_table)
+
+    f = sub.add_parser("figures", help="draw the paper's figures from the dataset")
+    f.add_argument("--out", default="figures", help="output folder (PNG and PDF)")
+    f.add_argument("--data", default=None, help="dataset folder (default: the repository's data/)")
+    f.add_argument("--only", nargs="+", default=None, help="e.g. figure1 figure9")
+    f.set_defaults(func=_cmd_figures)
+
+    i = sub.add_parser("identify", help="membrane moduli C, Gs from measured (G, Lc, Sc)")
+    i.add_argument("csv", help="CSV with columns G, Lc, Sc [, sigma_Lc, sigma_Sc]; units in "
+                   "the header, e.g. 'G [1/s]', 'Lc [um]' or 'Lc [a]'")
+    i.add_argument("--mu", type=_positive_float("mu"), required=True,
+                   help="viscosity of the suspending fluid [Pa s]")
+    i.add_argument("--a", type=_positive_float("a"), required=True,
+                   help="rest radius of the capsule [m]")
+    i.add_argument("--scaled", action="store_true",
+                   help="lengths without a unit are already divided by a")
+    i.add_argument("--sigma", type=_positive_float("sigma"), default=0.01,
+                   help="relative uncertainty of lengths without sigma columns (0.01)")
+    i.add_argument("--plot", default="identify.png", help="plot file ('' for none)")
+    i.add_argument("--data", default=None, help="dataset folder")
+    i.add_argument("--json", action="store_true")
+    i.set_defaults(func=_cmd_identify)
     return p
 
 
@@ -112,7 +225,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except (ValueError, TypeError, OSError) as exc:  # includes StateFileError
+    except (CLIError, ValueError, TypeError, OSError) as exc:  # incl. StateFileError, SweepError
         print(f"capscale: error: {exc}", file=sys.stderr)
         return 2
 

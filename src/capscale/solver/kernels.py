@@ -427,10 +427,11 @@ def polar_element_integral(xe, t1e, t2e, xn, bw, s0, t0, dist, p, gr, wr, ga, wa
 @njit(cache=True)
 def upsampled_element_integral(Xq, Wq, Lq, p, M):
     """M[k, l, :, :] += sum_pq S(p - X_pq) W_pq L[p, k] L[q, l]: a tensor Gauss
-    rule on the element, with geometry and weights pre-interpolated."""
+    rule on the element, with geometry and weights pre-interpolated.  The two
+    contractions with L are matrix products (BLAS)."""
     q = Xq.shape[0]
     n = Lq.shape[1]
-    H = np.zeros((q, n, 3, 3))
+    K = np.empty((q, 9, q))  # K[p, 3a+b, q] = S_ab(p - X_pq) W_pq
     blk = np.empty((3, 3))
     for a_ in range(q):
         for b_ in range(q):
@@ -439,18 +440,16 @@ def upsampled_element_integral(Xq, Wq, Lq, p, M):
                     blk[a, b] = 0.0
             _stokeslet_add(p[0] - Xq[a_, b_, 0], p[1] - Xq[a_, b_, 1], p[2] - Xq[a_, b_, 2],
                            Wq[a_, b_], blk)
-            for l in range(n):
-                w = Lq[b_, l]
-                for a in range(3):
-                    for b in range(3):
-                        H[a_, l, a, b] += w * blk[a, b]
-    for a_ in range(q):
-        for k in range(n):
-            w = Lq[a_, k]
-            for l in range(n):
-                for a in range(3):
-                    for b in range(3):
-                        M[k, l, a, b] += w * H[a_, l, a, b]
+            for a in range(3):
+                for b in range(3):
+                    K[a_, 3 * a + b, b_] = blk[a, b]
+    H = np.dot(K.reshape(q * 9, q), Lq)                                   # [p, c, l]
+    G = np.dot(np.ascontiguousarray(Lq.T), H.reshape(q, 9 * n)).reshape(n, 9, n)  # [k, c, l]
+    for k in range(n):
+        for l in range(n):
+            for a in range(3):
+                for b in range(3):
+                    M[k, l, a, b] += G[k, 3 * a + b, l]
 
 
 @njit(cache=True, parallel=True)

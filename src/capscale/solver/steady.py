@@ -37,10 +37,13 @@ from .surface import (Reference, area_volume, element_geometry, membrane_stiffne
                       membrane_traction, nodal_normals, volume_gradient, tangents)
 
 V0 = 4.0 * np.pi / 3.0
-# Quadrature of the shape-derivative term dA[v] f in Jacobian products: only the
-# singular (own-element) pairs by a low-order polar rule, GLL elsewhere.  It
-# only has to be accurate enough for GMRES to find a good Newton direction.
-JACOBIAN_QUADRATURE = dict(near=1e-9, polar=1e-9, q=8, q_up=8)
+# Quadrature of the shape-derivative term dA[v] f in Jacobian products: a
+# cheaper version of the residual's rule (polar rule only very close to an
+# element, low orders).  It sets only the Newton direction, not the fixed
+# point; measured (C = 1, Ca 1 -> 1.25, secant start): GLL-only gives 4 Newton
+# steps (linear convergence, factor ~10), this rule 3 at lower cost than both
+# GLL-only and the full rule (benchmarks/bench_solver.py).
+JACOBIAN_QUADRATURE = dict(near=0.3, polar=0.05, q=8, q_up=10)
 EXTENSION = np.array([1.0, -1.0, 0.0])
 
 
@@ -68,14 +71,15 @@ class Problem:
         mesh = build_mesh(resolution)
         return cls(mesh, Reference.of(mesh), law, C, Ca)
 
-    def with_(self, Ca=None, prestretch=None) -> "Problem":
-        """The same problem at another Ca, or with the membrane's reference
-        sphere shrunk by 1/prestretch (an isotropic pre-tension, used only as
-        a homotopy to reach tensed states without crossing compressed ones)."""
+    def with_(self, Ca=None, prestretch=None, C=None) -> "Problem":
+        """The same problem at another Ca or hardness C, or with the membrane's
+        reference sphere shrunk by 1/prestretch (an isotropic pre-tension, used
+        only as a homotopy to reach tensed states without crossing compressed
+        ones)."""
         ps = self.prestretch if prestretch is None else float(prestretch)
         ref = self.ref if ps == self.prestretch else Reference.of(self.mesh, self.mesh.X / ps)
-        return Problem(self.mesh, ref, self.law, self.C,
-                       self.Ca if Ca is None else float(Ca), ps)
+        C = self.C if C is None else check_law(self.law, C)[1]
+        return Problem(self.mesh, ref, self.law, C, self.Ca if Ca is None else float(Ca), ps)
 
     # -- evaluation -----------------------------------------------------
     def traction(self, x):
@@ -329,16 +333,19 @@ def resample(state: State, resolution) -> np.ndarray:
 
 
 def _march(make, x_start, p_start, p_target, first_step, max_step, tol, vol_tol,
-           max_newton, gmres_tol, verbose, label="Ca", progress=False):
+           max_newton, gmres_tol, verbose, label="Ca", progress=False, x_prev=None,
+           p_prev=None, min_step_fraction=1.0 / 64.0):
     """Adaptive natural-parameter continuation of steady states in a scalar
     parameter p (Ca, or the homotopy pre-stretch) from p_start to p_target,
-    ``make(p)`` giving the Problem.  Secant predictor; the step doubles after a
-    success and is halved after a failure (down to 1/64 of the first).
+    ``make(p)`` giving the Problem.  Secant predictor (through ``x_prev`` at
+    ``p_prev`` for the first step, if given); the step doubles after a
+    success and is halved after a failure (down to ``min_step_fraction`` of
+    the first).
     Returns (x, m, converged, reason, umax, verr, newton_its, gmres_its, history)."""
     x, par = x_start, p_start
-    xp = parp = None
+    xp, parp = x_prev, p_prev
     step = min(first_step, abs(p_target - p_start)) or 1.0
-    min_step = step / 64.0
+    min_step = step * min_step_fraction
     tot_it = tot_gm = 0
     hist: list = []
     direction = np.sign(p_target - p_start) or 1.0
@@ -354,8 +361,12 @@ def _march(make, x_start, p_start, p_target, first_step, max_step, tol, vol_tol,
             if direction * (p_k - p_target) > -1e-12 * max(1.0, abs(p_target)):
                 p_k = p_target
             guess = x
-            if xp is not None and par != parp:
+            if xp is not None and parp is not None and par != parp:
                 guess = x + (x - xp) * (p_k - par) / (par - parp)
+                # the secant does not conserve volume: rescale the guess to V0
+                vol = area_volume(make(p_k).mesh, guess)[1]
+                if np.isfinite(vol) and vol > 0:
+                    guess = guess * (V0 / vol) ** (1.0 / 3.0)
             if verbose:
                 print(f" {label} = {p_k:.6g} (step {step:.3g})")
             nw = _Newton(make(p_k), guess, tol, vol_tol, max_newton, gmres_tol, verbose)
@@ -384,21 +395,27 @@ def _march(make, x_start, p_start, p_target, first_step, max_step, tol, vol_tol,
 
 
 def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,
-          initial: State | None = None, tol: float = 1e-6, vol_tol: float = 1e-6,
+          initial: State | None = None, previous: State | None = None,
+          tol: float = 1e-6, vol_tol: float = 1e-6,
           max_newton: int = 12, gmres_tol: float = 1e-3, ca_step: float = 0.5,
           prestretch: float = 1.1, direct_ca: float = 0.02, verbose: bool = False,
-          progress: bool = False) -> State:
+          progress: bool = False, min_step_fraction: float = 1.0 / 64.0) -> State:
     """Steady state of a capsule (law, C) in planar extension at capillary
     number Ca = mu G a / Gs.
 
-    ``initial``: a neighbouring steady state (other Ca, same law and C; any
-    resolution) to start from.  Without it the solve starts from the sphere and
-    climbs in Ca by adaptive continuation (first step 0.02, at most
+    ``initial``: a neighbouring steady state (other Ca, any resolution; with
+    another C of the same law the solve first continues in C at the initial
+    Ca, then in Ca) to start from; ``previous``, a second state of the same
+    branch (law, C, resolution), makes the first guess the secant extrapolation
+    through the two (a sweep's predictor).  Without ``initial`` the solve
+    starts from the sphere and climbs in Ca by adaptive continuation (first step 0.02, at most
     ``ca_step``): a Newton step taken directly from the unstressed sphere at
     moderate Ca is dominated by the nearly isometric (bending-free) normal
     modes, whereas every tensed steady state on the branch is well
     conditioned.  Converged when max|u| <= tol * G a and |V/V0 - 1| <= vol_tol.
-    A failed solve is returned with ``converged=False`` and a ``reason``.
+    A failed solve is returned with ``converged=False`` and a ``reason``;
+    the continuation gives up when its step falls below ``min_step_fraction``
+    of the first (each halving costs a Newton solve that did not converge).
     """
     t0 = time.perf_counter()
     res = Resolution.parse(resolution if resolution is not None else
@@ -410,8 +427,8 @@ def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,
         if not initial.converged:
             raise ValueError("initial state did not converge: " + initial.reason)
         x0 = initial.x if initial.resolution == res else resample(initial, res)
-        if initial.law != prob.law or initial.C != prob.C:
-            # a neighbouring law/C: one Newton solve from that shape
+        if initial.law != prob.law:
+            # a neighbouring law: one Newton solve from that shape
             start, first = initial.Ca, abs(prob.Ca - initial.Ca) or 1.0
         else:
             start, first = initial.Ca, max(abs(prob.Ca - initial.Ca), 1e-12)
@@ -419,7 +436,23 @@ def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,
         x0 = prob.mesh.X.copy()
         start, first = 0.0, 0.02
     args = (tol, vol_tol, max_newton, gmres_tol, verbose)
-    kw = dict(progress=progress)
+    kw = dict(progress=progress, min_step_fraction=min_step_fraction)
+    kw_h = dict(progress=progress)  # the homotopy from the sphere keeps the full halving
+    n_it0 = n_gm0 = 0
+    h_c: list = []
+    if initial is not None and initial.law == prob.law and initial.C != prob.C:
+        # continuation in the hardness C at the initial state's Ca, then in Ca
+        at = prob.with_(Ca=initial.Ca)
+        outc = _march(lambda c: at.with_(C=c), x0, initial.C, prob.C,
+                      abs(prob.C - initial.C), abs(prob.C - initial.C), *args, label="C", **kw)
+        if not outc[2]:
+            xn, m, conv, reason, umax, verr, its, gm, hist = outc
+            return State(law=prob.law, C=prob.C, Ca=prob.Ca, resolution=res, x=xn,
+                         converged=False, reason=reason, residual=float(umax),
+                         volume_error=float(verr), iterations=its, linear_iterations=gm,
+                         wall_time=time.perf_counter() - t0, version=__version__,
+                         multiplier=m / max(prob.Ca, 1e-12), history=hist)
+        x0, n_it0, n_gm0, h_c = outc[0], outc[6], outc[7], outc[8]
     if prob.Ca == start and initial is None:
         out = (x0, 0.0, True, "converged", 0.0,
                abs(area_volume(prob.mesh, x0)[1] - V0) / V0, 0, 0, [])
@@ -427,16 +460,23 @@ def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,
         # homotopy: pre-tensed membrane from Ca = 0 to Ca, then release the
         # pre-stretch; avoids the compressed (wrinkling-prone) low-Ca states
         pre = prob.with_(prestretch=prestretch)
-        out = _march(lambda c: pre.with_(Ca=c), x0, 0.0, prob.Ca, 0.1, ca_step, *args, **kw)
+        out = _march(lambda c: pre.with_(Ca=c), x0, 0.0, prob.Ca, 0.1, ca_step, *args, **kw_h)
         if out[2]:
             n_it, n_gm, h0 = out[6], out[7], out[8]
             out = _march(lambda a: prob.with_(prestretch=a), out[0], prestretch, 1.0,
-                         prestretch - 1.0, prestretch - 1.0, *args, label="prestretch", **kw)
+                         prestretch - 1.0, prestretch - 1.0, *args, label="prestretch", **kw_h)
             out = (*out[:6], out[6] + n_it, out[7] + n_gm, h0 + out[8])
     else:
+        if (previous is not None and initial is not None and previous.converged
+                and previous.resolution == res and initial.resolution == res
+                and (previous.law, previous.C) == (prob.law, prob.C)
+                and (initial.law, initial.C) == (prob.law, prob.C)
+                and previous.Ca != initial.Ca):
+            kw.update(x_prev=previous.x, p_prev=previous.Ca)
         out = _march(lambda c: prob.with_(Ca=c), x0, start, prob.Ca, first, ca_step, *args,
                      **kw)
     xn, m, conv, reason, umax, verr, its, gm, hist = out
+    its, gm, hist = its + n_it0, gm + n_gm0, h_c + hist
     return State(law=prob.law, C=prob.C, Ca=prob.Ca, resolution=res, x=xn, converged=conv,
                  reason=reason, residual=float(umax), volume_error=float(verr),
                  iterations=its, linear_iterations=gm,

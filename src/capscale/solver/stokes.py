@@ -95,7 +95,8 @@ def single_layer_matrix(mesh: OctantMesh, x: np.ndarray,
         Lq, Xq, Wq = np.zeros((1, mesh.n)), np.zeros((1, 1, 1, 3)), np.zeros((1, 1, 1))
     near_field_matrix(x, xe, t1, t2, mesh.conn, mesh.xi, mesh.bw, plan.rows, plan.offsets,
                       images, np.asarray(gr), np.asarray(wr), np.asarray(gr), np.asarray(wr),
-                      np.ascontiguousarray(Xq), np.ascontiguousarray(Wq), Lq, A)
+                      np.ascontiguousarray(Xq), np.ascontiguousarray(Wq),
+                      np.ascontiguousarray(Lq), A)
     return A.reshape(3 * nn, 3 * nn)
 
 

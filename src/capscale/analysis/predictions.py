@@ -1,0 +1,115 @@
+"""Scaling predictions of section 4, as plain functions of the capsule
+half-length L = Lc/a (and the hardness C).
+
+They are scaling laws: the right-hand sides fix the exponents, not the
+prefactors.  Figures draw them as lines ``prefactor * f(L)`` with the prefactor
+taken from the data (see ``anchor``); tests compare fitted exponents with
+``EXPONENTS``.
+
+Spindle-like capsules (C >= 0.5, section 4.1) approximate the principal
+stretches at the top point by lambda_1 ~ L and lambda_2 ~ W with the depth
+from volume conservation; lamellar capsules (C = 0.1, section 4.3) have
+W ~ L^0.15 (the paper's fit 4.16) and S ~ 1/L.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def depth_spindle(L):
+    """Eq. 4.1: W/a ~ (L/a)^(-1/2) (volume L W^2 ~ a^3)."""
+    return np.asarray(L, dtype=float) ** -0.5
+
+
+def tau_L_spindle(L, C, full: bool = True):
+    """Eq. 4.7: tau_L ~ L^3.5 + C L^1.5 (leading term L^3.5)."""
+    L = np.asarray(L, dtype=float)
+    return L**3.5 + C * L**1.5 if full else L**3.5
+
+
+def tau_W_spindle(L, C, full: bool = True):
+    """Eq. 4.8: tau_W ~ -L^-1.5 + C L^1.5 (leading term C L^1.5)."""
+    L = np.asarray(L, dtype=float)
+    return -(L**-1.5) + C * L**1.5 if full else C * L**1.5
+
+
+def ca_spindle(L, C, full: bool = True):
+    """Eq. 4.9: Ca ~ tau_L/L + tau_W/W ~ L^2.5 + C L^2 (leading term L^2.5)."""
+    L = np.asarray(L, dtype=float)
+    return L**2.5 + C * L**2 if full else L**2.5
+
+
+def tension_ratio(S, W):
+    """Eq. 4.13: tau_L^y / tau_L^z ~ S_c / W_c (tau_L ~ 1/lambda_2)."""
+    return np.asarray(S, dtype=float) / np.asarray(W, dtype=float)
+
+
+def bubble_length(Ca_d):
+    """Eq. 4.14 (Acrivos 1983): slender bubble, Ca_d ~ L^0.5, i.e. L ~ Ca_d^2."""
+    return np.asarray(Ca_d, dtype=float) ** 2
+
+
+def width_lamellar(L):
+    """Eq. 4.15: S/a ~ (L/a)^-1 (volume L W S ~ a^3 with W = O(a))."""
+    return np.asarray(L, dtype=float) ** -1.0
+
+
+def depth_lamellar(L, exponent: float = 0.15):
+    """Eq. 4.16: W/a ~ (L/a)^0.15, the paper's fitted depth law of C = 0.1
+    (W/L^2 ~ L^-1.85)."""
+    return np.asarray(L, dtype=float) ** exponent
+
+
+def tau_L_lamellar(L, C, full: bool = True):
+    """Eq. 4.17: tau_L ~ L^2.85 + C L^3.45 (leading term C L^3.45)."""
+    L = np.asarray(L, dtype=float)
+    return L**2.85 + C * L**3.45 if full else C * L**3.45
+
+
+def ca_lamellar(L, C):
+    """Eq. 4.18: Ca ~ tau_L / L ~ C L^2.45."""
+    return C * np.asarray(L, dtype=float) ** 2.45
+
+
+def ca_lamellar_constant_depth(L, C):
+    """Eq. 4.20: with W = O(a) exactly, Ca ~ (1 + C) L^2."""
+    return (1.0 + C) * np.asarray(L, dtype=float) ** 2
+
+
+# exponents of the leading terms, keyed by (regime, quantity); quantities are
+# dataset columns or derived columns (see fits.derived)
+EXPONENTS = {
+    ("spindle", "Wc"): (-0.5, "4.1"),
+    ("spindle", "tau_L_y"): (3.5, "4.7/4.11"),
+    ("spindle", "tau_W_y"): (1.5, "4.8"),
+    ("spindle", "Ca"): (2.5, "4.9/4.11"),
+    ("spindle", "tau_L_y_over_L"): (2.5, "4.5/4.11"),
+    ("lamellar", "Sc"): (-1.0, "4.15"),
+    ("lamellar", "S_over_L"): (-2.0, "4.15"),
+    ("lamellar", "W_over_L2"): (-1.85, "4.16"),
+    ("lamellar", "tau_L_y"): (3.45, "4.17"),
+    ("lamellar", "Ca"): (2.45, "4.18"),
+    ("lamellar", "tau_L_y_over_L"): (2.45, "4.18"),
+    ("lamellar_constant_depth", "Ca"): (2.0, "4.20"),
+}
+
+
+def predicted_exponent(regime: str, quantity: str) -> float:
+    """Exponent of the leading scaling term (KeyError if none)."""
+    return EXPONENTS[(regime, quantity)][0]
+
+
+def regime_of(law: str, C: float) -> str:
+    """The paper's regimes: lamellar for C = 0.1 (and below), spindle for C >= 0.5;
+    the neo-Hookean capsule is lamellar too (no prediction is made for it)."""
+    if law == "neo-hookean":
+        return "lamellar"
+    return "lamellar" if C < 0.3 else "spindle"
+
+
+def anchor(L, y, f_values):
+    """Prefactor k so that k f(L) passes through the data in the least-squares
+    sense in log space: log k = mean(log y - log f)."""
+    L, y, f_values = (np.asarray(v, dtype=float) for v in (L, y, f_values))
+    ok = (y > 0) & (f_values > 0)
+    return float(np.exp(np.mean(np.log(y[ok]) - np.log(f_values[ok]))))

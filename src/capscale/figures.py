@@ -1,0 +1,387 @@
+"""The paper's figures 1-11, redrawn from capscale's own dataset.
+
+One function per figure (``figure1`` ... ``figure11``), each taking the
+steady-state table (and, for the shape figures, the dataset folder) and
+returning a matplotlib Figure.  ``make_all`` writes PNG and PDF of every figure
+into one folder (``make figures``); it only reads the dataset.  The only
+numbers not computed by capscale are the paper's published values, drawn as
+labelled reference marks (``analysis.paper``).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .analysis import predictions as pred  # noqa: E402
+from .analysis.fits import FitError, column, fit_branch  # noqa: E402
+from .analysis.paper import (FIGURE3_CA, PAPER_AREA_MARKS, PAPER_FITS,  # noqa: E402
+                             PAPER_MAX_CA, PAPER_TENSION_RATIO)
+from .dataset import PAPER_BRANCHES, label, load_table, state_of  # noqa: E402
+
+STYLE = {("skalak", 0.1): dict(color="tab:red", marker="o"),
+         ("skalak", 0.5): dict(color="tab:orange", marker="s"),
+         ("skalak", 1.0): dict(color="tab:green", marker="^"),
+         ("skalak", 5.0): dict(color="tab:blue", marker="D"),
+         ("neo-hookean", 0.0): dict(color="k", marker="v")}
+SKALAK = [b for b in PAPER_BRANCHES if b[0] == "skalak"]
+# edge curvature above which the default resolution (14, 1, 8) no longer
+# resolves the tip (C_xy changes by several % against (18, 1, 8); see the
+# convergence study): shaded in figure 7
+CURVATURE_RESOLVED = 100.0
+
+
+def _rows(table, law, C):
+    sel = table["law"] == law
+    if law == "skalak":
+        sel &= np.isclose(table["C"], C)
+    return table[sel].sort_values("Ca")
+
+
+def _plot_branches(ax, table, x, y, branches=PAPER_BRANCHES, ls="-", legend=True, **kw):
+    for law, C in branches:
+        r = _rows(table, law, C)
+        if r.empty:
+            continue
+        st = STYLE[(law, C)]
+        ax.plot(column(r, x), column(r, y), ls=ls, color=st["color"], marker=st["marker"],
+                ms=3.5, lw=1.2, label=label(law, C) if legend else None, **kw)
+
+
+def _reference_line(ax, table, law, C, quantity, exponent, lc_min, text, **kw):
+    """A heavy line y = k Lc^exponent through the branch's fit-range data."""
+    r = _rows(table, law, C)
+    r = r[r["Lc"] >= lc_min]
+    if len(r) < 2:
+        return
+    L = r["Lc"].to_numpy()
+    k = pred.anchor(L, column(r, quantity), L**exponent)
+    Lg = np.linspace(L.min(), L.max(), 50)
+    ax.plot(Lg, k * Lg**exponent, lw=3.5, alpha=0.45, label=text, **kw)
+
+
+def _save(fig, out: Path, name: str) -> list[Path]:
+    paths = []
+    for ext in ("png", "pdf"):
+        p = out / f"{name}.{ext}"
+        fig.savefig(p, dpi=150 if ext == "png" else None, bbox_inches="tight")
+        paths.append(p)
+    plt.close(fig)
+    return paths
+
+
+# ----------------------------------------------------------------------------
+def figure1(table):
+    """Fig. 1: Lc, Sc, Wc against Ca for Skalak C = 0.1, 0.5, 1, 5."""
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    for q, ls in (("Lc", "-"), ("Sc", "--"), ("Wc", ":")):
+        _plot_branches(ax, table, "Ca", q, SKALAK, ls=ls, legend=(q == "Lc"))
+    ax.set_xlabel("Ca")
+    ax.set_ylabel(r"$L_c$ (—), $S_c$ (- -), $W_c$ (···)")
+    ax.set_title("Fig. 1: steady half-lengths")
+    ax.legend(frameon=False)
+    return fig
+
+
+def figure2(table):
+    """Fig. 2: (a) Sc, (b) Wc and (c) Sc/Wc against Lc (NH and Skalak)."""
+    fig, axs = plt.subplots(1, 3, figsize=(13, 4))
+    for ax, q, lab in zip(axs, ("Sc", "Wc", "S_over_W"), ("$S_c$", "$W_c$", "$S_c/W_c$")):
+        _plot_branches(ax, table, "Lc", q)
+        ax.set_xlabel("$L_c$")
+        ax.set_ylabel(lab)
+    for ax, t in zip(axs, "abc"):
+        ax.set_title(f"({t})")
+    axs[0].legend(frameon=False)
+    fig.suptitle("Fig. 2: lateral dimensions against length")
+    return fig
+
+
+def _draw_shape(ax, state, view=(90, -90), colorbar=None):
+    """The closed surface (octant and its 7 images) coloured by the largest
+    principal tension."""
+    from matplotlib import cm, colors
+
+    from .solver.geometry import IMAGES
+    from .solver.surface import Reference, membrane_state
+
+    mesh = state.mesh
+    ms = membrane_state(mesh, Reference.of(mesh), state.x, state.law, state.C)
+    t1 = ms["tau1"]
+    norm = colors.Normalize(vmin=float(t1.min()), vmax=float(t1.max()))
+    cmap = plt.get_cmap("viridis")
+    for R in IMAGES:
+        for e in range(mesh.n_elements):
+            c = mesh.conn[e]
+            P = state.x[c] * R
+            ax.plot_surface(P[..., 0], P[..., 1], P[..., 2], facecolors=cmap(norm(t1[c])),
+                            rstride=1, cstride=1, linewidth=0, antialiased=False, shade=False)
+    ext = 1.02 * np.abs(state.x).max(axis=0)  # true proportions, tight box
+    ax.set_xlim(-ext[0], ext[0])
+    ax.set_ylim(-ext[1], ext[1])
+    ax.set_zlim(-ext[2], ext[2])
+    ax.set_box_aspect(tuple(ext))
+    ax.view_init(elev=view[0], azim=view[1])
+    ax.set_axis_off()
+    return cm.ScalarMappable(norm=norm, cmap=cmap)
+
+
+def _shape_figure(table, cases, views, title, data=None):
+    fig = plt.figure(figsize=(4.2 * len(cases), 3.6 * len(views)))
+    k = 0
+    for v in views:
+        for law, C, Ca in cases:
+            k += 1
+            ax = fig.add_subplot(len(views), len(cases), k, projection="3d")
+            try:
+                st = state_of(table, law, C, Ca, path=data)
+            except FileNotFoundError:
+                ax.set_axis_off()
+                continue
+            sm = _draw_shape(ax, st, view=v)
+            m = _rows(table, law, C)
+            row = m.iloc[(m["Ca"] - st.Ca).abs().argmin()]
+            ax.set_title(f"C = {C:g}, Ca = {st.Ca:g}\n$L_c$ = {row['Lc']:.2f}", fontsize=9)
+            fig.colorbar(sm, ax=ax, shrink=0.5, pad=0.0, label=r"$\tau_1$")
+    fig.suptitle(title)
+    return fig
+
+
+def figure3(table, data=None):
+    """Fig. 3: shapes of C = 0.1, 0.5, 5 at Ca = 1, 1.2, 1.5 (Lc ~ 2.5), askew from +z."""
+    cases = [("skalak", C, Ca) for C, Ca in FIGURE3_CA.items()]
+    return _shape_figure(table, cases, [(60, -80)],
+                         "Fig. 3: steady shapes at nearly equal length", data)
+
+
+def figure4(table, data=None):
+    """Fig. 4: the highest-Ca steady shape of C = 0.1, 0.5, 5 in the dataset,
+    (a) seen from +z, (b) askew."""
+    cases = [("skalak", C, None) for C in PAPER_MAX_CA]
+    fig = _shape_figure(table, cases, [(90, -90), (55, -80)],
+                        "Fig. 4: highest-Ca steady shapes (paper: Ca = "
+                        + ", ".join(f"{v:g}" for v in PAPER_MAX_CA.values()) + ")", data)
+    return fig
+
+
+def figure5(table):
+    """Fig. 5: surface area S_B/S_B0 against Lc; the paper's quoted values as marks."""
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    _plot_branches(ax, table, "Lc", "area_ratio")
+    for i, (C, L, s) in enumerate(PAPER_AREA_MARKS):
+        ax.plot(L, s, "*", ms=14, mfc="none", color=STYLE[("skalak", C)]["color"],
+                label="paper (§3, §5)" if i == 0 else None)
+    ax.set_xlabel("$L_c$")
+    ax.set_ylabel("$S_B/S_B^0$")
+    ax.set_title("Fig. 5: surface area")
+    ax.legend(frameon=False)
+    return fig
+
+
+def figure6(table):
+    """Fig. 6: maximum principal tension against (a) Ca and (b) Lc."""
+    fig, axs = plt.subplots(1, 2, figsize=(11, 4.2))
+    _plot_branches(axs[0], table, "Ca", "tau_max")
+    _plot_branches(axs[1], table, "Lc", "tau_max")
+    axs[0].set_xlabel("Ca")
+    axs[1].set_xlabel("$L_c$")
+    for ax, t in zip(axs, "ab"):
+        ax.set_ylabel(r"$\tau^P_{max}$")
+        ax.set_title(f"({t})")
+    axs[0].legend(frameon=False)
+    fig.suptitle("Fig. 6: maximum principal tension")
+    return fig
+
+
+def figure7(table):
+    """Fig. 7: edge curvatures (a) C_xy and (b) C_xz at the tip against Lc
+    (NH omitted in (b), as in the paper)."""
+    fig, axs = plt.subplots(1, 2, figsize=(11, 4.2))
+    _plot_branches(axs[0], table, "Lc", "C_xy")
+    _plot_branches(axs[1], table, "Lc", "C_xz", SKALAK)
+    for ax, t, q in zip(axs, "ab", (r"$\mathcal{C}_{xy}$", r"$\mathcal{C}_{xz}$")):
+        ax.set_yscale("log")
+        lo, hi = ax.get_ylim()
+        ax.axhspan(CURVATURE_RESOLVED, max(hi, CURVATURE_RESOLVED), color="0.92", zorder=0,
+                   label="resolution-limited at the default\nresolution (validation page)"
+                   if t == "a" else None)
+        ax.set_ylim(lo, hi)
+        ax.set_xlabel("$L_c$")
+        ax.set_ylabel(q)
+        ax.set_title(f"({t})")
+    axs[0].legend(frameon=False)
+    fig.suptitle("Fig. 7: edge curvatures at the tip")
+    return fig
+
+
+def _section(state, plane_axis):
+    """Closed outline of the symmetry-plane section x_plane_axis = 0 (nodes on
+    that plane, mirrored into the four quadrants), as (u, v) along the other
+    two axes."""
+    x = state.x
+    on = np.abs(x[:, plane_axis]) < 1e-12
+    a, b = [k for k in range(3) if k != plane_axis]
+    p = x[on][:, [a, b]]
+    ang = np.arctan2(p[:, 1], p[:, 0])
+    p = p[np.argsort(ang)]
+    q = np.concatenate([p, p[::-1] * [-1, 1], p * [-1, -1], p[::-1] * [1, -1], p[:1]])
+    return q[:, 0], q[:, 1]
+
+
+def figure8(table, data=None):
+    """Fig. 8: schematic of the elongation and lateral tensions tau_L, tau_W
+    at the top point and the restoring normal stress f_m they produce, drawn
+    on the sections of a real steady shape (C = 0.5 nearest Ca = 1.2)."""
+    st = state_of(table, "skalak", 0.5, 1.2, path=data)
+    r = _rows(table, "skalak", 0.5)
+    row = r.iloc[(r["Ca"] - st.Ca).abs().argmin()]
+    fig, axs = plt.subplots(1, 2, figsize=(11, 4.2))
+    L, S, W = row["Lc"], row["Sc"], row["Wc"]
+    # (a) seen from +y: the y = 0 section; the top point projects to the origin
+    u, v = _section(st, 1)
+    axs[0].plot(u, v, "k-", lw=1.5)
+    kw = dict(width=0.012 * L, head_width=0.06 * L, length_includes_head=True)
+    for sgn in (1, -1):
+        axs[0].arrow(0, 0, sgn * 0.45 * L, 0, color="tab:red", **kw)
+        axs[0].arrow(0, 0, 0, sgn * 0.75 * W, color="tab:blue", **kw)
+    axs[0].text(0.47 * L, 0.05 * W, r"$\tau_L$", color="tab:red", fontsize=14)
+    axs[0].text(0.04 * L, 0.8 * W, r"$\tau_W$", color="tab:blue", fontsize=14)
+    axs[0].set_xlabel("x")
+    axs[0].set_ylabel("z")
+    axs[0].set_title("(a) seen from +y: tensions at the top point")
+    # (b) the z = 0 section: the tensions along the curved membrane pull
+    # the top point inwards (f_m ~ tau_L C_L + tau_W C_W, eq. 4.3)
+    u, v = _section(st, 2)
+    axs[1].plot(u, v, "k-", lw=1.5)
+    for sgn in (1, -1):
+        axs[1].arrow(0, S, sgn * 0.45 * L, 0, color="tab:red", **kw)
+    axs[1].arrow(0, S + 0.9 * S, 0, -0.8 * S, color="k", **kw)
+    axs[1].text(0.04 * L, 1.75 * S, r"$f_m$", fontsize=14)
+    axs[1].text(0.47 * L, 1.1 * S, r"$\tau_L$", color="tab:red", fontsize=14)
+    axs[1].set_xlabel("x")
+    axs[1].set_ylabel("y")
+    axs[1].set_title("(b) the z = 0 section: restoring normal stress")
+    for ax in axs:
+        ax.set_aspect("equal")
+    fig.suptitle(f"Fig. 8: tensions of the scaling argument (shape: C = 0.5, Ca = {st.Ca:g}, "
+                 f"$L_c$ = {L:.2f})")
+    return fig
+
+
+def _scaling_panels(table, C, lc_min, tension_lines, ca_lines, title):
+    fig, axs = plt.subplots(1, 2, figsize=(11, 4.4))
+    r = _rows(table, "skalak", C)
+    L = r["Lc"].to_numpy()
+    axs[0].loglog(L, r["tau_L_y"], "o-", ms=3.5, label=r"$\tau_L^y$")
+    axs[0].loglog(L, r["tau_L_z"], "s-", ms=3.5, label=r"$\tau_L^z$")
+    for e, text, kw in tension_lines:
+        _reference_line(axs[0], table, "skalak", C, "tau_L_y", e, lc_min, text, **kw)
+    axs[1].loglog(L, column(r, "tau_L_y_over_L"), "o-", ms=3.5, label=r"$\tau_L^y/L_c$")
+    axs[1].loglog(L, r["Ca"], "s-", ms=3.5, label="Ca")
+    for e, text, kw in ca_lines:
+        _reference_line(axs[1], table, "skalak", C, "Ca", e, lc_min, text, **kw)
+    for ax, t in zip(axs, "ab"):
+        ax.axvline(lc_min, color="0.7", lw=0.8, ls=":")
+        ax.set_xlabel("$L_c$")
+        ax.set_title(f"({t})")
+        ax.legend(frameon=False, fontsize=8)
+    fig.suptitle(title)
+    return fig
+
+
+def _paper_exponent(C, quantity):
+    for p in PAPER_FITS:
+        if np.isclose(p["C"], C) and p["quantity"] == quantity:
+            return p
+    raise KeyError((C, quantity))
+
+
+def _our_fit_text(table, C, quantity, lc_min):
+    try:
+        f = fit_branch(table, "skalak", C, quantity, lc_min, ca_max=PAPER_MAX_CA.get(C, np.inf))
+        return f", ours {f.exponent:.2f} ± {f.stderr:.2f}"
+    except FitError:
+        return ""
+
+
+def figure9(table):
+    """Fig. 9: C = 0.5, tensions and Ca against Lc (log-log) with L^3.5, L^2.5."""
+    C, lc = 0.5, _paper_exponent(0.5, "tau_L_y")["lc_min"]
+    return _scaling_panels(
+        table, C, lc,
+        [(3.5, "$L^{3.5}$ (eq. 4.11)" + _our_fit_text(table, C, "tau_L_y", lc),
+          dict(color="k"))],
+        [(2.5, "$L^{2.5}$ (eq. 4.11)" + _our_fit_text(table, C, "Ca", lc), dict(color="k"))],
+        f"Fig. 9: Skalak C = 0.5 (fits for $L_c \\geq$ {lc:g}); paper "
+        f"$\\tau_L^y/\\tau_L^z \\approx$ {PAPER_TENSION_RATIO[0.5]['computed']}")
+
+
+def figure10(table):
+    """Fig. 10: C = 5, with the paper's fitted L^3.1 and L^2.1 and the predicted
+    L^3.5, L^2.5."""
+    C = 5.0
+    pt, pc = _paper_exponent(C, "tau_L_y"), _paper_exponent(C, "Ca")
+    lc = pt["lc_min"]
+    return _scaling_panels(
+        table, C, lc,
+        [(pt["exponent"], f"$L^{{{pt['exponent']}}}$ (paper fit 4.12)"
+          + _our_fit_text(table, C, "tau_L_y", lc), dict(color="k")),
+         (3.5, "$L^{3.5}$ (eq. 4.11)", dict(color="tab:purple"))],
+        [(pc["exponent"], f"$L^{{{pc['exponent']}}}$ (paper fit 4.12)"
+          + _our_fit_text(table, C, "Ca", lc), dict(color="k")),
+         (2.5, "$L^{2.5}$ (eq. 4.11)", dict(color="tab:purple"))],
+        f"Fig. 10: Skalak C = 5 (fits for $L_c \\geq$ {lc:g}); paper "
+        f"$\\tau_L^y/\\tau_L^z \\approx$ {PAPER_TENSION_RATIO[5.0]['computed']}")
+
+
+def figure11(table):
+    """Fig. 11: lamellar C = 0.1: (a) S/L and W/L^2 with L^-2 and L^-1.85,
+    (b) tau_L^y/L and Ca with L^2.45."""
+    C = 0.1
+    lc = _paper_exponent(C, "Ca")["lc_min"]
+    fig, axs = plt.subplots(1, 2, figsize=(11, 4.4))
+    r = _rows(table, "skalak", C)
+    L = r["Lc"].to_numpy()
+    axs[0].loglog(L, column(r, "S_over_L"), "o-", ms=3.5, label="$S_c/L_c$")
+    axs[0].loglog(L, column(r, "W_over_L2"), "s-", ms=3.5, label="$W_c/L_c^2$")
+    _reference_line(axs[0], table, "skalak", C, "S_over_L", -2.0, lc,
+                    "$L^{-2}$ (eq. 4.15)" + _our_fit_text(table, C, "S_over_L", lc),
+                    color="k")
+    _reference_line(axs[0], table, "skalak", C, "W_over_L2", -1.85, lc,
+                    "$L^{-1.85}$ (paper fit 4.16)" + _our_fit_text(table, C, "W_over_L2", lc),
+                    color="tab:purple")
+    axs[1].loglog(L, column(r, "tau_L_y_over_L"), "o-", ms=3.5, label=r"$\tau_L^y/L_c$")
+    axs[1].loglog(L, r["Ca"], "s-", ms=3.5, label="Ca")
+    _reference_line(axs[1], table, "skalak", C, "Ca", 2.45, lc,
+                    "$L^{2.45}$ (eq. 4.18)" + _our_fit_text(table, C, "Ca", lc), color="k")
+    for ax, t in zip(axs, "ab"):
+        ax.axvline(lc, color="0.7", lw=0.8, ls=":")
+        ax.set_xlabel("$L_c$")
+        ax.set_title(f"({t})")
+        ax.legend(frameon=False, fontsize=8)
+    fig.suptitle(f"Fig. 11: lamellar Skalak C = 0.1 (fits for $L_c \\geq$ {lc:g})")
+    return fig
+
+
+FIGURES = {f"figure{k}": f for k, f in enumerate(
+    [figure1, figure2, figure3, figure4, figure5, figure6, figure7, figure8, figure9,
+     figure10, figure11], start=1)}
+NEEDS_STATES = {"figure3", "figure4", "figure8"}
+
+
+def make_all(out="figures", data=None, only=None) -> list[Path]:
+    """Write every figure (PNG and PDF) from the dataset into ``out``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    table = load_table(data)
+    paths = []
+    for name, fn in FIGURES.items():
+        if only and name not in only:
+            continue
+        fig = fn(table, data=data) if name in NEEDS_STATES else fn(table)
+        paths += _save(fig, out, name)
+    return paths

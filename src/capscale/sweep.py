@@ -1,0 +1,399 @@
+"""Branch sweeps: steady states along Ca for several (law, C), in parallel.
+
+A sweep is described by a TOML file (``data/sweep.toml``)::
+
+    resolution = "14,1,8"
+    [[branch]]
+    law = "skalak"
+    C = 0.5
+    Ca = [0.25, 3.5, 0.25]          # start, stop, step (inclusive grid)
+    # or:  Ca_values = [0.25, 0.5, 1.0]
+    Ca_extra = [1.2]                # optional points merged into the grid
+    start = 1.0                     # optional: the first solve is at this Ca, then the
+                                    # branch continues down to the lower grid points and up
+    seed = "skalak_C1"              # optional: that first solve starts from this
+                                    # branch's state at `start` (continuation in C)
+                                    # instead of from the sphere
+
+Each branch is one task (one process locally, or one dask.distributed task
+with ``scheduler=ADDRESS``).  A task walks up its Ca grid by continuation
+(``solve(initial=previous state)``), the first state being solved from the
+sphere.  Every finished state is written at once (atomic npz) to
+``OUT/<branch>/Ca_<Ca>.npz``; a failed solve is appended to
+``OUT/<branch>/failures.json`` with its reason and the branch stops there
+(beyond the last steady state the solver finds, the paper reports none either).
+Rerunning the same sweep resumes: finished states are loaded, not redone;
+recorded failures are kept unless ``retry_failed``.  When the first grid point
+cannot be reached from the sphere the next one is tried, and the points below
+the first steady state are then filled by continuation downwards.
+"""
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .solver.geometry import Resolution
+from .solver.membrane import check_law
+
+SOLVER_OPTIONS = ("tol", "vol_tol", "max_newton", "gmres_tol", "ca_step", "min_step_fraction")
+
+
+class SweepError(ValueError):
+    """A sweep specification that cannot be run."""
+
+
+@dataclass(frozen=True)
+class Branch:
+    """One branch: a law, a hardness C and an increasing Ca grid."""
+
+    law: str
+    C: float
+    Ca: tuple
+    resolution: Resolution = Resolution()
+    options: dict = field(default_factory=dict, hash=False, compare=False)
+    start: float | None = None  # Ca of the first solve from the sphere (default: the lowest)
+    seed: str | None = None     # start from this branch's state at `start` (continuation in C)
+
+    @property
+    def name(self) -> str:
+        return "neo-hookean" if self.law == "neo-hookean" else f"skalak_C{self.C:g}"
+
+    def state_path(self, out: Path, Ca: float) -> Path:
+        return Path(out) / self.name / f"Ca_{Ca:.5f}.npz"
+
+    def failures_path(self, out: Path) -> Path:
+        return Path(out) / self.name / "failures.json"
+
+
+def _grid(spec, where: str) -> tuple:
+    if "Ca_values" in spec:
+        vals = [float(v) for v in spec["Ca_values"]]
+    elif "Ca" in spec:
+        try:
+            start, stop, step = (float(v) for v in spec["Ca"])
+        except (TypeError, ValueError) as exc:
+            raise SweepError(f"{where}: Ca must be [start, stop, step]") from exc
+        if step <= 0 or stop < start:
+            raise SweepError(f"{where}: Ca grid needs step > 0 and stop >= start")
+        n = int(round((stop - start) / step))
+        vals = [round(start + k * step, 10) for k in range(n + 1)]
+    else:
+        raise SweepError(f"{where}: give Ca = [start, stop, step] or Ca_values = [...]")
+    if "Ca_extra" in spec:  # extra points (e.g. the Ca of a figure) merged into the grid
+        vals = sorted(set(vals) | {float(v) for v in spec["Ca_extra"]})
+    if not vals or any(not np.isfinite(v) or v <= 0 for v in vals):
+        raise SweepError(f"{where}: Ca values must be finite and > 0")
+    if any(b <= a for a, b in zip(vals, vals[1:])):
+        raise SweepError(f"{where}: Ca values must increase")
+    return tuple(vals)
+
+
+def parse_spec(spec: dict, resolution=None) -> list[Branch]:
+    """Branches from a parsed TOML dict; ``resolution`` overrides the file's."""
+    res = Resolution.parse(resolution if resolution is not None else spec.get("resolution"))
+    common = {k: spec[k] for k in SOLVER_OPTIONS if k in spec}
+    branches = []
+    for i, b in enumerate(spec.get("branch", [])):
+        where = f"branch {i + 1}"
+        try:
+            law, C = check_law(b.get("law", "skalak"), b.get("C", 1.0))
+        except ValueError as exc:
+            raise SweepError(f"{where}: {exc}") from exc
+        opts = dict(common, **{k: b[k] for k in SOLVER_OPTIONS if k in b})
+        bres = Resolution.parse(b["resolution"]) if "resolution" in b and resolution is None \
+            else res
+        grid = _grid(b, where)
+        start = b.get("start")
+        if start is not None and not grid[0] <= float(start) <= grid[-1]:
+            raise SweepError(f"{where}: start = {start} is outside the Ca grid")
+        seed = b.get("seed")
+        if seed is not None and start is None:
+            raise SweepError(f"{where}: seed = {seed!r} needs start = <Ca of the seed state>")
+        branches.append(Branch(law, C, grid, bres, opts,
+                               None if start is None else float(start), seed))
+    if not branches:
+        raise SweepError("the sweep has no [[branch]] entries")
+    names = [b.name for b in branches]
+    if len(set(names)) != len(names):
+        raise SweepError(f"duplicate branches: {names}")
+    seeded = {b.name for b in branches if b.seed is not None}
+    for b in branches:
+        if b.seed == b.name or b.seed in seeded:
+            raise SweepError(f"{b.name}: its seed {b.seed!r} must be an unseeded branch")
+    return branches
+
+
+def read_spec(path, resolution=None) -> list[Branch]:
+    path = Path(path)
+    if not path.is_file():
+        raise SweepError(f"{path}: no such sweep file")
+    try:
+        spec = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise SweepError(f"{path}: not valid TOML ({exc})") from exc
+    return parse_spec(spec, resolution)
+
+
+# ----------------------------------------------------------------------------
+def _read_failures(path: Path) -> list:
+    if path.is_file():
+        return json.loads(path.read_text())
+    return []
+
+
+def _write_json_atomic(path: Path, obj) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(f".tmp{os.getpid()}")
+    tmp.write_text(json.dumps(obj, indent=1))
+    os.replace(tmp, path)
+
+
+def run_branch(branch: Branch, out, retry_failed: bool = False, threads: int | None = None,
+               verbose: bool = False) -> dict:
+    """Solve one branch, writing each state as it is found.  Returns a summary
+    dict (name, done, solved, failed, stopped_at, reason, wall time)."""
+    from .solver.state import State
+    from .solver.steady import solve
+
+    if threads:
+        try:
+            import numba
+            numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+        except Exception:  # noqa: BLE001 - threads are an optimisation only
+            pass
+    out = Path(out)
+    t0 = time.perf_counter()
+    fpath = branch.failures_path(out)
+    failures = [] if retry_failed else _read_failures(fpath)
+    failed_ca = {round(f["Ca"], 10) for f in failures}
+    prev = prev2 = None
+    solved = loaded = 0
+    summary = dict(name=branch.name, law=branch.law, C=branch.C, solved=0, loaded=0,
+                   failed=None, reason=None)
+    below = []  # grid points below the first steady state that failed from the sphere
+
+    def record_failure(Ca, st):
+        nonlocal failures
+        failures = [f for f in failures if round(f["Ca"], 10) != round(Ca, 10)]
+        failures.append(dict(Ca=Ca, law=branch.law, C=branch.C, reason=st.reason,
+                             residual=st.residual, from_Ca=None if prev is None else prev.Ca,
+                             resolution=list(branch.resolution.as_tuple()),
+                             wall_time=st.wall_time, version=__version__))
+        _write_json_atomic(fpath, failures)
+
+    def fill_below(first):
+        """Continue downwards from the first steady state into the points
+        that could not be reached from the sphere."""
+        nonlocal solved, failures
+        st, p = first, None
+        for Ca in sorted(below, reverse=True):
+            st_new = solve(branch.law, branch.C, Ca, resolution=branch.resolution, initial=st,
+                           previous=p, verbose=verbose, **branch.options)
+            if not st_new.converged:
+                break
+            st_new.save(branch.state_path(out, Ca))
+            failures = [f for f in failures if round(f["Ca"], 10) != round(Ca, 10)]
+            _write_json_atomic(fpath, failures)
+            st, p, solved = st_new, st, solved + 1
+        below.clear()
+
+    for i, Ca in enumerate(branch.Ca):
+        path = branch.state_path(out, Ca)
+        if path.is_file():
+            st = State.load(path)
+            if st.converged and st.resolution == branch.resolution:
+                prev2, prev, loaded = prev, st, loaded + 1
+                if below:
+                    fill_below(st)
+                continue
+        if prev is None and branch.start is not None and Ca < branch.start - 1e-12:
+            below.append(Ca)  # reached later by continuation down from `start`
+            continue
+        if round(Ca, 10) in failed_ca:
+            if prev is None:  # failed from the sphere: the branch may start higher
+                continue
+            summary.update(failed=Ca, reason="recorded failure (rerun with --retry-failed)")
+            break
+        initial = prev
+        if prev is None and branch.seed is not None:
+            seed_path = out / branch.seed / Path(branch.state_path(out, Ca)).name
+            if not seed_path.is_file():
+                summary.update(failed=Ca, reason=f"seed state {seed_path} does not exist")
+                break
+            initial = State.load(seed_path)
+        st = solve(branch.law, branch.C, Ca, resolution=branch.resolution, initial=initial,
+                   previous=prev2, verbose=verbose, **branch.options)
+        if st.converged:
+            st.save(path)
+            prev2, prev, solved = prev, st, solved + 1
+            if below:
+                fill_below(st)
+            continue
+        record_failure(Ca, st)
+        if prev is None and i + 1 < len(branch.Ca):
+            below.append(Ca)  # no steady state reached from the sphere here: try higher
+            continue
+        summary.update(failed=Ca, reason=st.reason)
+        break
+    if prev is None and summary["failed"] is None and failures:
+        summary.update(failed=failures[-1]["Ca"],
+                       reason="no steady state reached from the sphere (recorded failures)")
+    summary.update(solved=solved, loaded=loaded, wall_time=time.perf_counter() - t0,
+                   last_Ca=None if prev is None else prev.Ca)
+    return summary
+
+
+def _run_after(branch, out, retry_failed, _dependency=None):
+    """dask task: run_branch once ``_dependency`` (the seed's result) exists."""
+    return run_branch(branch, out, retry_failed, 1)
+
+
+def _count_finished(branches, out) -> int:
+    n = 0
+    for b in branches:
+        d = Path(out) / b.name
+        if d.is_dir():
+            n += len(list(d.glob("Ca_*.npz")))
+            n += len(_read_failures(b.failures_path(out)))
+    return n
+
+
+def run_sweep(branches: list[Branch], out, jobs: int | None = None, scheduler=None,
+              retry_failed: bool = False, progress: bool = True, poll: float = 2.0) -> list:
+    """Run branches in parallel (local processes, or a dask.distributed
+    cluster at ``scheduler``: an address string or a ``distributed.Client``).
+    A progress bar counts finished states (and failures) as files appear."""
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    import multiprocessing as mp
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    # provenance: every run (first and resumed) appends its command and branches
+    log = out / "sweep.json"
+    old = json.loads(log.read_text()) if log.is_file() else {}
+    runs = old.get("runs", [old] if old else [])
+    runs.append(dict(
+        version=__version__, started=time.strftime("%Y-%m-%dT%H:%M:%S"),
+        command=" ".join(sys.argv),
+        branches=[dict(name=b.name, law=b.law, C=b.C, Ca=list(b.Ca),
+                       resolution=list(b.resolution.as_tuple()), options=b.options,
+                       start=b.start, seed=b.seed) for b in branches]))
+    _write_json_atomic(log, dict(runs=runs))
+    total = sum(len(b.Ca) for b in branches)
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+        bar = tqdm(total=total, desc="steady states", unit="state")
+        bar.update(_count_finished(branches, out))
+
+    def tick():
+        if bar is not None:
+            bar.n = min(total, _count_finished(branches, out))
+            bar.refresh()
+
+    results = []
+    try:
+        if scheduler is not None:
+            from distributed import Client
+
+            client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+            names = {b.name for b in branches}
+            futs = {}
+            # unseeded branches first; a seeded one runs after its seed (a dask dependency)
+            for b in sorted(branches, key=lambda b: b.seed in names):
+                dep = futs.get(b.seed) if b.seed in names else None
+                futs[b.name] = client.submit(_run_after, b, str(out), retry_failed, dep,
+                                             pure=False)
+            futs = [futs[b.name] for b in branches]
+            while not all(f.done() for f in futs):
+                time.sleep(poll)
+                tick()
+            results = [f.result() for f in futs]
+            if client is not scheduler:
+                client.close()
+        else:
+            jobs = jobs or min(len(branches), os.cpu_count() or 1)
+            threads = max(1, (os.cpu_count() or 1) // jobs)
+            names = {b.name for b in branches}
+            # a seeded branch waits for its seed branch unless the seed state exists
+            waiting = [b for b in branches if b.seed in names and not
+                       (out / b.seed / b.state_path(out, b.start).name).is_file()]
+            with ProcessPoolExecutor(max_workers=jobs,
+                                     mp_context=mp.get_context("spawn")) as ex:
+                futs = {b.name: ex.submit(run_branch, b, out, retry_failed, threads)
+                        for b in branches if b not in waiting}
+                while len(futs) < len(branches) or not all(f.done() for f in futs.values()):
+                    pending = [f for f in futs.values() if not f.done()]
+                    if pending:
+                        wait(pending, timeout=poll, return_when=FIRST_COMPLETED)
+                    tick()
+                    for b in list(waiting):  # seeded branches start when their seed ends
+                        if b.seed in futs and futs[b.seed].done():
+                            waiting.remove(b)
+                            futs[b.name] = ex.submit(run_branch, b, out, retry_failed, threads)
+                results = [futs[b.name].result() for b in branches]
+                if bar is not None:
+                    for r in results:
+                        if r["failed"] is not None:
+                            bar.write(f"{r['name']}: stopped at Ca = {r['failed']:g}: "
+                                      f"{r['reason']}")
+    finally:
+        if bar is not None:
+            tick()
+            bar.close()
+    runs[-1].update(finished=time.strftime("%Y-%m-%dT%H:%M:%S"), results=results)
+    _write_json_atomic(log, dict(runs=runs))
+    return results
+
+
+# ----------------------------------------------------------------------------
+def collect(out, progress: bool = False):
+    """Measure every state of a sweep folder: (table of steady states,
+    table of failures) as pandas DataFrames, one row per state/failure, with
+    branch name and file path."""
+    import pandas as pd
+
+    from .analysis.measure import measure
+
+    out = Path(out)
+    files = sorted(out.glob("*/Ca_*.npz"))
+    it = files
+    if progress:
+        from tqdm.auto import tqdm
+        it = tqdm(files, desc="measuring", unit="state")
+    rows = []
+    for f in it:
+        m = measure(f)
+        row = m.to_row()
+        row.update(branch=f.parent.name, file=str(f.relative_to(out)))
+        rows.append(row)
+    fails = []
+    for fj in sorted(out.glob("*/failures.json")):
+        for r in _read_failures(fj):
+            r = dict(r, branch=fj.parent.name)
+            r["resolution"] = ",".join(str(v) for v in r.get("resolution", []))
+            fails.append(r)
+    data = pd.DataFrame(rows)
+    if len(data):
+        data = data.sort_values(["law", "C", "Ca"]).reset_index(drop=True)
+    return data, pd.DataFrame(fails)
+
+
+def summary_of(result: dict) -> str:
+    s = (f"{result['name']}: {result['solved']} solved, {result['loaded']} resumed, "
+         f"last steady Ca = {result['last_Ca']}")
+    if result.get("failed") is not None:
+        s += f"; stopped at Ca = {result['failed']:g} ({result['reason']})"
+    return s
+
+
+__all__ = ["Branch", "SweepError", "parse_spec", "read_spec", "run_branch", "run_sweep",
+           "collect", "summary_of"]
