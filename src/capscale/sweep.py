@@ -349,8 +349,13 @@ def run_sweep(branches: list[Branch], out, jobs: int | None = None, scheduler=No
         if bar is not None:
             tick()
             bar.close()
-    runs[-1].update(finished=time.strftime("%Y-%m-%dT%H:%M:%S"), results=results)
-    _write_json_atomic(log, dict(runs=runs))
+    # re-read: another sweep may have logged its run into the same folder meanwhile
+    mine = runs[-1]
+    cur = json.loads(log.read_text()).get("runs", []) if log.is_file() else []
+    cur = [r for r in cur if (r.get("started"), r.get("command")) !=
+           (mine["started"], mine["command"])]
+    mine.update(finished=time.strftime("%Y-%m-%dT%H:%M:%S"), results=results)
+    _write_json_atomic(log, dict(runs=cur + [mine]))
     return results
 
 
