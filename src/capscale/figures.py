@@ -159,13 +159,12 @@ def figure3(table, data=None):
 
 
 def figure4(table, data=None):
-    """Fig. 4: the highest-Ca steady shape of C = 0.1, 0.5, 5 in the dataset,
-    (a) seen from +z, (b) askew."""
-    cases = [("skalak", C, None) for C in PAPER_MAX_CA]
-    fig = _shape_figure(table, cases, [(90, -90), (55, -80)],
-                        "Fig. 4: highest-Ca steady shapes (paper: Ca = "
-                        + ", ".join(f"{v:g}" for v in PAPER_MAX_CA.values()) + ")", data)
-    return fig
+    """Fig. 4: C = 0.1, 0.5, 5 at the paper's highest steady Ca (2, 3.5, 5; our
+    branches continue further, see the limits page), (a) seen from +z,
+    (b) askew."""
+    cases = [("skalak", C, Ca) for C, Ca in PAPER_MAX_CA.items()]
+    return _shape_figure(table, cases, [(90, -90), (55, -80)],
+                         "Fig. 4: steady shapes at the paper's highest Ca", data)
 
 
 def figure5(table):
