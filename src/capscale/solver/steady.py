@@ -360,16 +360,17 @@ def _march(make, x_start, p_start, p_target, first_step, max_step, tol, vol_tol,
             p_k = par + direction * step
             if direction * (p_k - p_target) > -1e-12 * max(1.0, abs(p_target)):
                 p_k = p_target
+            prob_k = make(p_k)
             guess = x
             if xp is not None and parp is not None and par != parp:
                 guess = x + (x - xp) * (p_k - par) / (par - parp)
                 # the secant does not conserve volume: rescale the guess to V0
-                vol = area_volume(make(p_k).mesh, guess)[1]
+                vol = area_volume(prob_k.mesh, guess)[1]
                 if np.isfinite(vol) and vol > 0:
                     guess = guess * (V0 / vol) ** (1.0 / 3.0)
             if verbose:
                 print(f" {label} = {p_k:.6g} (step {step:.3g})")
-            nw = _Newton(make(p_k), guess, tol, vol_tol, max_newton, gmres_tol, verbose)
+            nw = _Newton(prob_k, guess, tol, vol_tol, max_newton, gmres_tol, verbose)
             xn, m, conv, reason, umax, verr, it = nw.run()
             tot_it += it
             tot_gm += nw.n_gmres
@@ -440,20 +441,19 @@ def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,
     kw_h = dict(progress=progress)  # the homotopy from the sphere keeps the full halving
     n_it0 = n_gm0 = 0
     h_c: list = []
+    out = None
     if initial is not None and initial.law == prob.law and initial.C != prob.C:
         # continuation in the hardness C at the initial state's Ca, then in Ca
         at = prob.with_(Ca=initial.Ca)
         outc = _march(lambda c: at.with_(C=c), x0, initial.C, prob.C,
                       abs(prob.C - initial.C), abs(prob.C - initial.C), *args, label="C", **kw)
-        if not outc[2]:
-            xn, m, conv, reason, umax, verr, its, gm, hist = outc
-            return State(law=prob.law, C=prob.C, Ca=prob.Ca, resolution=res, x=xn,
-                         converged=False, reason=reason, residual=float(umax),
-                         volume_error=float(verr), iterations=its, linear_iterations=gm,
-                         wall_time=time.perf_counter() - t0, version=__version__,
-                         multiplier=m / max(prob.Ca, 1e-12), history=hist)
-        x0, n_it0, n_gm0, h_c = outc[0], outc[6], outc[7], outc[8]
-    if prob.Ca == start and initial is None:
+        if outc[2]:
+            x0, n_it0, n_gm0, h_c = outc[0], outc[6], outc[7], outc[8]
+        else:
+            out = outc  # failed in C: report that failure
+    if out is not None:
+        pass  # the continuation in C failed: that is the answer
+    elif prob.Ca == start and initial is None:
         out = (x0, 0.0, True, "converged", 0.0,
                abs(area_volume(prob.mesh, x0)[1] - V0) / V0, 0, 0, [])
     elif initial is None and prob.Ca > direct_ca and prestretch > 1.0:
