@@ -1,9 +1,9 @@
 """Single-threaded solver benchmarks (run with NUMBA_NUM_THREADS=1; `make bench`).
 
 Reports medians over repeats of:
-* one operator assembly (= one velocity evaluation) and its pair-interaction rate,
-  with the time split by quadrature tier (GLL far field, singular, near polar,
-  upsampled Gauss),
+* one operator assembly and one matrix-free velocity evaluation, and the
+  pair-interaction rate, with the assembly time split by quadrature tier (GLL far
+  field, singular, near polar, upsampled Gauss),
 * one continuation step Ca 1 -> 1.25 (Skalak C = 1) from the converged Ca = 1
   state, with the secant predictor through Ca = 0.75 as in a sweep,
 * optionally (--branch) the C = 1 branch Ca = 0.25 ... 3 by continuation from the
@@ -26,7 +26,7 @@ import numpy as np
 import capscale
 from capscale.dataset import data_dir
 from capscale.solver.steady import Problem
-from capscale.solver.stokes import plan_single_layer, single_layer_matrix
+from capscale.solver.stokes import plan_single_layer, single_layer_apply, single_layer_matrix
 
 
 def median_time(fn, repeats):
@@ -76,9 +76,18 @@ def main():
         split[name] = dict(pairs=int(len(rows)),
                            seconds=median_time(lambda: single_layer_matrix(prob.mesh, x, p2),
                                                a.repeats))
+    # the GLL far field alone (no special pairs): the raw pair-interaction rate
+    empty = dataclasses.replace(plan, rows=plan.rows[:0].copy(),
+                                offsets=np.zeros(nn + 1, dtype=np.int64))
+    f = prob.traction(x)
+    t_far = median_time(lambda: single_layer_matrix(prob.mesh, x, empty), a.repeats)
+    t_far_apply = median_time(lambda: single_layer_apply(prob.mesh, x, f, empty), a.repeats)
     out.update(nodes_octant=nn, unknowns=int(prob.mesh.free.sum()) + 1,
-               special_pairs=int(plan.n_special), assembly_s=t_asm, velocity_s=t_vel,
-               far_pair_interactions_per_s=far_pairs / t_asm,
+               special_pairs=int(plan.n_special), assembly_s=t_asm,
+               velocity_matrix_free_s=t_vel, far_pairs=far_pairs, far_field_matrix_s=t_far,
+               far_field_apply_s=t_far_apply,
+               far_pair_interactions_per_s_matrix=far_pairs / t_far,
+               far_pair_interactions_per_s_apply=far_pairs / t_far_apply,
                assembly_by_tier_incl_far_field=split)
     steps = []
     for _ in range(a.repeats):

@@ -90,3 +90,20 @@ def test_plan_marks_own_elements_singular(mesh8):
     tip = mesh8.node_of("tip")
     assert counts[tip] == 4          # four images of the +x quarter face
     assert counts.min() >= 1
+
+
+@pytest.mark.parametrize("rule", [{}, dict(near=0.3, polar=0.05, q=8, q_up=10)])
+def test_matrix_free_product_equals_matrix(rule):
+    """single_layer_apply (no matrix) uses the same quadrature as the
+    assembled matrix, all three tiers included: equal to round-off on a
+    stretched shape whose near pairs cross the symmetry planes."""
+    from capscale.solver.stokes import single_layer_apply
+
+    mesh = build_mesh((8, 1, 4.0))
+    x = ellipsoid(mesh, 2.2, 0.45, 1 / (2.2 * 0.45))
+    f = np.cos(2 * x) * x[:, ::-1] * (~mesh.fixed)
+    plan = plan_single_layer(mesh, x, **rule)
+    assert set(np.unique(plan.rows[:, 6])) == {0.0, 1.0, 2.0}
+    u_mat = (single_layer_matrix(mesh, x, plan) @ f.ravel()).reshape(-1, 3)
+    u_free = single_layer_apply(mesh, x, f, plan)
+    assert np.abs(u_free - u_mat).max() < 1e-12 * np.abs(u_mat).max()

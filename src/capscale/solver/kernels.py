@@ -226,28 +226,18 @@ def far_field_matrix(x, xe, Je, conn, wq, excl, images, A):
 
 
 @njit(cache=True)
-def _contract_fixed(xe, t1e, t2e, lfix, fix_xi, G):
-    """Stage 1 of tensor interpolation: G[m, :] = sum_k l_k(fixed) F[k, m, :]
-    (fixed xi) or F[m, k, :] (fixed eta), F = (x, t_xi, t_eta)."""
-    n = xe.shape[0]
-    for m in range(n):
-        for f in range(9):
-            G[m, f] = 0.0
+def _interp_fields(F, xn, bw, s, t, lx, ly, out):
+    """x, t_xi, t_eta at parametric (s, t) of one element (F: n, n, 9) -> out[9]."""
+    n = xn.shape[0]
+    lagrange_weights(xn, bw, s, lx)
+    lagrange_weights(xn, bw, t, ly)
+    for f in range(9):
+        out[f] = 0.0
     for k in range(n):
-        wk = lfix[k]
-        if wk == 0.0:
-            continue
-        for m in range(n):
-            if fix_xi:
-                for c in range(3):
-                    G[m, c] += wk * xe[k, m, c]
-                    G[m, 3 + c] += wk * t1e[k, m, c]
-                    G[m, 6 + c] += wk * t2e[k, m, c]
-            else:
-                for c in range(3):
-                    G[m, c] += wk * xe[m, k, c]
-                    G[m, 3 + c] += wk * t1e[m, k, c]
-                    G[m, 6 + c] += wk * t2e[m, k, c]
+        for l in range(n):
+            w = lx[k] * ly[l]
+            for f in range(9):
+                out[f] += w * F[k, l, f]
 
 
 @njit(cache=True)
@@ -284,17 +274,28 @@ def _side_angles(h, other0, ga, wa, vs, vw, pb):
 
 
 @njit(cache=True)
-def _ray_block(xe, t1e, t2e, xn, bw, p, fix_xi, fixed_coord, other0, u, wu, h,
-               vs, vw, i0, i1, lfix, lvar, G, H, v, blk, M):
-    """All angular nodes i0:i1 at one ray coordinate u: stage-1 contraction
-    at the fixed coordinate, kernel at each node, accumulation into M."""
+def _ray_block(Fs, xn, bw, p, fixed_coord, other0, u, wu, h, vs, vw, i0, i1,
+               lfix, lvar, G, H, v, Ms):
+    """All angular nodes i0:i1 at one ray coordinate u of one side.
+
+    ``Fs[k, m, :]`` are the element fields (x, t_xi, t_eta) with k along the
+    coordinate that is fixed on this side (the element's own array, or its
+    transpose), and ``Ms[k, m, 3a+b]`` accumulates the integral in the same
+    order.  Stage 1 contracts the fixed direction once for all angles
+    (G = l(fixed) . Fs); each angular node then interpolates G, evaluates the
+    Stokeslet and spreads it over the n basis functions of the varying
+    direction (H); the final outer product l(fixed) x H goes into Ms.  The
+    stage-1 and final loops run over contiguous n*9 arrays (SIMD)."""
     n = xn.shape[0]
+    n9 = n * 9
     lagrange_weights(xn, bw, fixed_coord, lfix)
-    _contract_fixed(xe, t1e, t2e, lfix, fix_xi, G)
-    for m in range(n):
-        for a in range(3):
-            for b in range(3):
-                H[m, a, b] = 0.0
+    for i in range(n9):
+        G[i] = 0.0
+        H[i] = 0.0
+    for k in range(n):
+        wk = lfix[k]
+        for i in range(n9):
+            G[i] += wk * Fs[k, i]
     for iv in range(i0, i1):
         var = other0 + u * (vs[iv] - other0)
         lagrange_weights(xn, bw, var, lvar)
@@ -302,42 +303,102 @@ def _ray_block(xe, t1e, t2e, xn, bw, p, fix_xi, fixed_coord, other0, u, wu, h,
             v[f] = 0.0
         for m in range(n):
             wm = lvar[m]
-            if wm == 0.0:
-                continue
             for f in range(9):
-                v[f] += wm * G[m, f]
+                v[f] += wm * G[9 * m + f]
         c0 = v[4] * v[8] - v[5] * v[7]
         c1 = v[5] * v[6] - v[3] * v[8]
         c2 = v[3] * v[7] - v[4] * v[6]
         Jq = np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
         w = wu * vw[iv] * u * h * Jq
-        for a in range(3):
-            for b in range(3):
-                blk[a, b] = 0.0
-        _stokeslet_add(p[0] - v[0], p[1] - v[1], p[2] - v[2], w, blk)
+        r0 = p[0] - v[0]
+        r1 = p[1] - v[1]
+        r2 = p[2] - v[2]
+        ir = 1.0 / np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+        wi = w * ir
+        ir3 = wi * ir * ir
+        s00 = wi + r0 * r0 * ir3
+        s11 = wi + r1 * r1 * ir3
+        s22 = wi + r2 * r2 * ir3
+        s01 = r0 * r1 * ir3
+        s02 = r0 * r2 * ir3
+        s12 = r1 * r2 * ir3
         for m in range(n):
             wm = lvar[m]
-            if wm == 0.0:
-                continue
-            for a in range(3):
-                for b in range(3):
-                    H[m, a, b] += wm * blk[a, b]
+            b = 9 * m
+            H[b] += wm * s00
+            H[b + 1] += wm * s01
+            H[b + 2] += wm * s02
+            H[b + 3] += wm * s01
+            H[b + 4] += wm * s11
+            H[b + 5] += wm * s12
+            H[b + 6] += wm * s02
+            H[b + 7] += wm * s12
+            H[b + 8] += wm * s22
     for k in range(n):
         wk = lfix[k]
-        if wk == 0.0:
-            continue
-        for m in range(n):
-            for a in range(3):
-                for b in range(3):
-                    if fix_xi:
-                        M[k, m, a, b] += wk * H[m, a, b]
-                    else:
-                        M[m, k, a, b] += wk * H[m, a, b]
+        for i in range(n9):
+            Ms[k, i] += wk * H[i]
 
 
 @njit(cache=True)
-def polar_element_integral(xe, t1e, t2e, xn, bw, s0, t0, dist, p, gr, wr, ga, wa, M):
-    """M[k, l, :, :] += integral over one element of S(p - x) l_k(xi) l_l(eta) dA.
+def _ray_block_apply(Fs, xn, bw, p, fixed_coord, other0, u, wu, h, vs, vw, i0, i1,
+                     lfix, lvar, G, v, acc):
+    """As :func:`_ray_block`, but Fs carries the traction as fields 9:12 and
+    the Stokeslet is applied to it: acc[3] += integral of S(p - x) f(x) dA."""
+    n = xn.shape[0]
+    n12 = n * 12
+    lagrange_weights(xn, bw, fixed_coord, lfix)
+    for i in range(n12):
+        G[i] = 0.0
+    for k in range(n):
+        wk = lfix[k]
+        for i in range(n12):
+            G[i] += wk * Fs[k, i]
+    for iv in range(i0, i1):
+        var = other0 + u * (vs[iv] - other0)
+        lagrange_weights(xn, bw, var, lvar)
+        for f in range(12):
+            v[f] = 0.0
+        for m in range(n):
+            wm = lvar[m]
+            for f in range(12):
+                v[f] += wm * G[12 * m + f]
+        c0 = v[4] * v[8] - v[5] * v[7]
+        c1 = v[5] * v[6] - v[3] * v[8]
+        c2 = v[3] * v[7] - v[4] * v[6]
+        w = wu * vw[iv] * u * h * np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+        r0 = p[0] - v[0]
+        r1 = p[1] - v[1]
+        r2 = p[2] - v[2]
+        ir = 1.0 / np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+        wi = w * ir
+        rf = (r0 * v[9] + r1 * v[10] + r2 * v[11]) * wi * ir * ir
+        acc[0] += wi * v[9] + r0 * rf
+        acc[1] += wi * v[10] + r1 * rf
+        acc[2] += wi * v[11] + r2 * rf
+
+
+@njit(cache=True)
+def polar_element_integral(F, FT, xn, bw, s0, t0, dist, p, gr, wr, ga, wa, M, MT):
+    """M[k, l, 3a+b] (+ MT[l, k, 3a+b]) += integral over one element of
+    S_ab(p - x) l_k(xi) l_l(eta) dA; the caller adds MT transposed to M.
+    ``F`` holds (x, t_xi, t_eta) at the nodes, (n, n, 9); ``FT`` its
+    transpose in the two node indices.  The rule is :func:`_polar_rule`."""
+    _polar_rule(F, FT, xn, bw, s0, t0, dist, p, gr, wr, ga, wa, M, MT, np.empty(3), False)
+
+
+@njit(cache=True)
+def polar_element_apply(F, FT, xn, bw, s0, t0, dist, p, gr, wr, ga, wa, acc):
+    """acc[3] += integral over one element of S(p - x) f(x) dA, with F
+    (n, n, 12) holding (x, t_xi, t_eta, f) at the nodes, FT its transpose."""
+    e = np.empty((1, 1, 1))
+    _polar_rule(F, FT, xn, bw, s0, t0, dist, p, gr, wr, ga, wa, e, e, acc, True)
+
+
+@njit(cache=True)
+def _polar_rule(F, FT, xn, bw, s0, t0, dist, p, gr, wr, ga, wa, M, MT, acc, apply):
+    """Polar quadrature of one element about (s0, t0), as a matrix (M, MT)
+    or applied to the traction (acc), see ``apply``.
 
     The parameter square is split into triangles with apex at (s0, t0): the
     target itself (dist = 0) or its closest point on the element (dist > 0).
@@ -356,19 +417,23 @@ def polar_element_integral(xe, t1e, t2e, xn, bw, s0, t0, dist, p, gr, wr, ga, wa
     qa = ga.shape[0]
     lfix = np.empty(n)
     lvar = np.empty(n)
-    G = np.empty((n, 9))
-    H = np.empty((n, 3, 3))
-    blk = np.empty((3, 3))
+    nf = F.shape[2]
+    G = np.empty(n * nf)
+    H = np.empty(n * 9)
     lx = np.empty(n)
     ly = np.empty(n)
-    v = np.empty(9)
+    v = np.empty(nf)
     va = np.empty(9)
     cap = 64 * qa
     vs = np.empty(cap)
     vw = np.empty(cap)
     pb = np.empty(66, dtype=np.int64)
+    Fr = F.reshape(n, n * nf)
+    FTr = FT.reshape(n, n * nf)
+    Mr = M.reshape(M.shape[0], M.shape[1] * M.shape[2])
+    MTr = MT.reshape(MT.shape[0], MT.shape[1] * MT.shape[2])
     if dist > 0.0:
-        _interp_point(xe, t1e, t2e, xn, bw, s0, t0, lx, ly, va)
+        _interp_fields(F, xn, bw, s0, t0, lx, ly, va)
     for side in range(4):
         if side == 0:
             h = 1.0 - s0
@@ -390,17 +455,23 @@ def polar_element_integral(xe, t1e, t2e, xn, bw, s0, t0, dist, p, gr, wr, ga, wa
             continue
         fixed0 = s0 if fix_xi else t0
         other0 = t0 if fix_xi else s0
+        Fs = Fr if fix_xi else FTr
+        Ms = Mr if fix_xi else MTr
         m, npc = _side_angles(h, other0, ga, wa, vs, vw, pb)
         if dist == 0.0:
             for iu in range(qr):
                 u = 0.5 * (gr[iu] + 1.0)
-                _ray_block(xe, t1e, t2e, xn, bw, p, fix_xi, fixed0 + sgn * u * h, other0,
-                           u, 0.5 * wr[iu], h, vs, vw, 0, m, lfix, lvar, G, H, v, blk, M)
+                if apply:
+                    _ray_block_apply(Fs, xn, bw, p, fixed0 + sgn * u * h, other0, u,
+                                     0.5 * wr[iu], h, vs, vw, 0, m, lfix, lvar, G, v, acc)
+                else:
+                    _ray_block(Fs, xn, bw, p, fixed0 + sgn * u * h, other0, u, 0.5 * wr[iu],
+                               h, vs, vw, 0, m, lfix, lvar, G, H, v, Ms)
             continue
         if fix_xi:
-            _interp_point(xe, t1e, t2e, xn, bw, s0 + sgn * h, t0, lx, ly, v)
+            _interp_fields(F, xn, bw, s0 + sgn * h, t0, lx, ly, v)
         else:
-            _interp_point(xe, t1e, t2e, xn, bw, s0, t0 + sgn * h, lx, ly, v)
+            _interp_fields(F, xn, bw, s0, t0 + sgn * h, lx, ly, v)
         Lperp = np.sqrt((v[0] - va[0]) ** 2 + (v[1] - va[1]) ** 2 + (v[2] - va[2]) ** 2)
         for pc in range(npc):
             i0 = pb[pc]
@@ -420,8 +491,12 @@ def polar_element_integral(xe, t1e, t2e, xn, bw, s0, t0, dist, p, gr, wr, ga, wa
                 else:
                     u = 0.5 * (tau + 1.0)
                     du = 0.5 * wr[iu]
-                _ray_block(xe, t1e, t2e, xn, bw, p, fix_xi, fixed0 + sgn * u * h, other0,
-                           u, du, h, vs, vw, i0, i1, lfix, lvar, G, H, v, blk, M)
+                if apply:
+                    _ray_block_apply(Fs, xn, bw, p, fixed0 + sgn * u * h, other0, u, du, h,
+                                     vs, vw, i0, i1, lfix, lvar, G, v, acc)
+                else:
+                    _ray_block(Fs, xn, bw, p, fixed0 + sgn * u * h, other0, u, du, h,
+                               vs, vw, i0, i1, lfix, lvar, G, H, v, Ms)
 
 
 @njit(cache=True)
@@ -453,30 +528,120 @@ def upsampled_element_integral(Xq, Wq, Lq, p, M):
 
 
 @njit(cache=True, parallel=True)
-def near_field_matrix(x, xe, t1e, t2e, conn, xn, bw, rows, offsets, images,
+def near_field_matrix(x, F, FT, conn, xn, bw, rows, offsets, images,
                       gr, wr, ga, wa, Xq, Wq, Lq, A):
     """A[t, a, j, b] += special quadrature of the listed pairs: polar rule for
-    tiers 0 and 1, pre-interpolated upsampled Gauss rule for tier 2."""
+    tiers 0 and 1, pre-interpolated upsampled Gauss rule for tier 2.
+    F (E, n, n, 9): element fields (x, t_xi, t_eta); FT the same with the two
+    node indices swapped."""
     nt = x.shape[0]
-    n = xe.shape[1]
+    n = F.shape[1]
     for t in prange(nt):
-        M = np.empty((n, n, 3, 3))
+        M = np.empty((n, n, 9))
+        MT = np.empty((n, n, 9))
+        M4 = np.empty((n, n, 3, 3))
         p = np.empty(3)
         for r in range(offsets[t], offsets[t + 1]):
             s = int(rows[r, 1])
             e = int(rows[r, 2])
             for c in range(3):
                 p[c] = images[s, c] * x[t, c]
-            M[:] = 0.0
             if rows[r, 6] == 2:
-                upsampled_element_integral(Xq[e], Wq[e], Lq, p, M)
+                M4[:] = 0.0
+                upsampled_element_integral(Xq[e], Wq[e], Lq, p, M4)
+                for k in range(n):
+                    for l in range(n):
+                        j = conn[e, k, l]
+                        for a in range(3):
+                            ra = images[s, a]
+                            for b in range(3):
+                                A[t, a, j, b] += ra * M4[k, l, a, b]
             else:
-                polar_element_integral(xe[e], t1e[e], t2e[e], xn, bw, rows[r, 3], rows[r, 4],
-                                       rows[r, 5], p, gr, wr, ga, wa, M)
-            for k in range(n):
-                for l in range(n):
-                    j = conn[e, k, l]
-                    for a in range(3):
-                        ra = images[s, a]
-                        for b in range(3):
-                            A[t, a, j, b] += ra * M[k, l, a, b]
+                M[:] = 0.0
+                MT[:] = 0.0
+                polar_element_integral(F[e], FT[e], xn, bw, rows[r, 3], rows[r, 4],
+                                       rows[r, 5], p, gr, wr, ga, wa, M, MT)
+                for k in range(n):
+                    for l in range(n):
+                        j = conn[e, k, l]
+                        for a in range(3):
+                            ra = images[s, a]
+                            for b in range(3):
+                                A[t, a, j, b] += ra * (M[k, l, 3 * a + b] + MT[l, k, 3 * a + b])
+
+
+@njit(cache=True, parallel=True)
+def far_field_apply(x, xe, Je, fe, wq, excl, images, u):
+    """u[t, a] += GLL-quadrature single layer of the traction fe (E, n, n, 3)
+    over every non-excluded (image, element) pair: the far part of
+    ``A f`` without forming A."""
+    nt = x.shape[0]
+    E = xe.shape[0]
+    n = xe.shape[1]
+    ns = images.shape[0]
+    for t in prange(nt):
+        for s in range(ns):
+            p0 = images[s, 0] * x[t, 0]
+            p1 = images[s, 1] * x[t, 1]
+            p2 = images[s, 2] * x[t, 2]
+            a0 = 0.0
+            a1 = 0.0
+            a2 = 0.0
+            for e in range(E):
+                if excl[t, s, e]:
+                    continue
+                for k in range(n):
+                    for l in range(n):
+                        r0 = p0 - xe[e, k, l, 0]
+                        r1 = p1 - xe[e, k, l, 1]
+                        r2 = p2 - xe[e, k, l, 2]
+                        f0 = fe[e, k, l, 0]
+                        f1 = fe[e, k, l, 1]
+                        f2 = fe[e, k, l, 2]
+                        ir = 1.0 / np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+                        wi = wq[k] * wq[l] * Je[e, k, l] * ir
+                        rf = (r0 * f0 + r1 * f1 + r2 * f2) * wi * ir * ir
+                        a0 += wi * f0 + r0 * rf
+                        a1 += wi * f1 + r1 * rf
+                        a2 += wi * f2 + r2 * rf
+            u[t, 0] += images[s, 0] * a0
+            u[t, 1] += images[s, 1] * a1
+            u[t, 2] += images[s, 2] * a2
+
+
+@njit(cache=True, parallel=True)
+def near_field_apply(x, F, FT, xn, bw, rows, offsets, images, gr, wr, ga, wa, Xq, Wq, fq, u):
+    """u[t] += special quadrature of the listed pairs applied to the traction:
+    polar rule (tiers 0, 1) with F (E, n, n, 12) = (x, t_xi, t_eta, f), or
+    the upsampled Gauss rule (tier 2) with the traction fq sampled on it."""
+    nt = x.shape[0]
+    q = Xq.shape[1]
+    for t in prange(nt):
+        p = np.empty(3)
+        acc = np.empty(3)
+        for r in range(offsets[t], offsets[t + 1]):
+            s = int(rows[r, 1])
+            e = int(rows[r, 2])
+            for c in range(3):
+                p[c] = images[s, c] * x[t, c]
+                acc[c] = 0.0
+            if rows[r, 6] == 2:
+                for a_ in range(q):
+                    for b_ in range(q):
+                        r0 = p[0] - Xq[e, a_, b_, 0]
+                        r1 = p[1] - Xq[e, a_, b_, 1]
+                        r2 = p[2] - Xq[e, a_, b_, 2]
+                        f0 = fq[e, a_, b_, 0]
+                        f1 = fq[e, a_, b_, 1]
+                        f2 = fq[e, a_, b_, 2]
+                        ir = 1.0 / np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+                        wi = Wq[e, a_, b_] * ir
+                        rf = (r0 * f0 + r1 * f1 + r2 * f2) * wi * ir * ir
+                        acc[0] += wi * f0 + r0 * rf
+                        acc[1] += wi * f1 + r1 * rf
+                        acc[2] += wi * f2 + r2 * rf
+            else:
+                polar_element_apply(F[e], FT[e], xn, bw, rows[r, 3], rows[r, 4], rows[r, 5],
+                                    p, gr, wr, ga, wa, acc)
+            for c in range(3):
+                u[t, c] += images[s, c] * acc[c]

@@ -78,8 +78,9 @@ def lagrange_weights(xn, bw, t, out):
     for j in range(n):
         out[j] = bw[j] / (t - xn[j])
         s += out[j]
+    s = 1.0 / s
     for j in range(n):
-        out[j] /= s
+        out[j] *= s
 
 
 def lagrange_matrix(xn: np.ndarray, t: np.ndarray) -> np.ndarray:

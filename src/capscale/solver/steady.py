@@ -14,7 +14,8 @@ velocity) that closes the system
     R(x, m) = [u(x) + m n(x);  (V(x) - V0)/V0] = 0.
 
 Newton steps are solved by GMRES with Jacobian-vector products by finite
-differences of R (one operator assembly each) and a dense preconditioner
+differences of R (one matrix-free single-layer product each, with a cheaper
+quadrature for the shape derivative) and a dense preconditioner
 P = Ca E - A K / 8pi, K the exact (complex-step) membrane stiffness.  P misses
 only the shape derivative of the Stokes operator, so GMRES needs few iterations.
 """
@@ -32,7 +33,7 @@ from .geometry import OctantMesh, Resolution, build_mesh
 from .kernels import project_to_element
 from .membrane import check_law
 from .state import State
-from .stokes import plan_single_layer, single_layer_matrix
+from .stokes import plan_single_layer, single_layer_apply, single_layer_matrix
 from .surface import (Reference, area_volume, element_geometry, membrane_stiffness,
                       membrane_traction, nodal_normals, volume_gradient, tangents)
 
@@ -88,11 +89,11 @@ class Problem:
     def velocity(self, x, plan=None, A=None, f=None):
         """Membrane velocity u(x) at every octant node (nn, 3), eq. (2.1)
         with lambda = 1; A and f may be passed when already computed."""
-        if A is None:
-            A = single_layer_matrix(self.mesh, x, plan)
         if f is None:
             f = self.traction(x)
-        return self.Ca * x * EXTENSION - (A @ f.ravel()).reshape(-1, 3) / (8.0 * np.pi)
+        Af = (single_layer_apply(self.mesh, x, f, plan) if A is None
+              else (A @ f.ravel()).reshape(-1, 3))
+        return self.Ca * x * EXTENSION - Af / (8.0 * np.pi)
 
 
 def velocity(law, C, Ca, x, resolution=None):
@@ -143,11 +144,14 @@ class _Newton:
         """Velocity scale G a (= Ca in units Gs/mu)."""
         return max(self.p.Ca, 1e-12)
 
-    def residual(self, z, plan):
+    def residual(self, z, plan, matrix=True):
+        """R(z) and what the next Newton step reuses; with ``matrix=False``
+        the velocity is a matrix-free product and info["A"] is None (for a
+        trial point that is expected to be the converged one)."""
         x, m = self.unpack(z)
-        A = single_layer_matrix(self.mesh, x, plan)
+        A = single_layer_matrix(self.mesh, x, plan) if matrix else None
         f = self.p.traction(x)
-        u = self.p.velocity(x, A=A, f=f)
+        u = self.p.velocity(x, plan=plan, A=A, f=f)
         _, _, _, nrm, _ = element_geometry(self.mesh, x)
         nu = nodal_normals(self.mesh, nrm)
         _, vol = area_volume(self.mesh, x)
@@ -157,7 +161,7 @@ class _Newton:
     def _jacobian_action(self, z, info, cheap):
         x, m = self.unpack(z)
         A, f, nu = info["A"], info["f"], info["nu"]
-        Af0 = (single_layer_matrix(self.mesh, x, cheap) @ f.ravel()).reshape(-1, 3)
+        Af0 = single_layer_apply(self.mesh, x, f, cheap)
         vol = info["vol"]
         scale = self.scale
         znorm = np.linalg.norm(z)
@@ -170,8 +174,7 @@ class _Newton:
             vx, vm = self.unpack(v)
             x1 = x + eps * vx
             df = (self.p.traction(x1) - f) / eps
-            dAf = ((single_layer_matrix(self.mesh, x1, cheap) @ f.ravel()).reshape(-1, 3)
-                   - Af0) / eps
+            dAf = (single_layer_apply(self.mesh, x1, f, cheap) - Af0) / eps
             du = self.p.Ca * vx * EXTENSION - ((A @ df.ravel()).reshape(-1, 3) + dAf) / (8 * np.pi)
             _, _, _, nrm1, _ = element_geometry(self.mesh, x1)
             dnu = (nodal_normals(self.mesh, nrm1) - nu) / eps
@@ -184,8 +187,10 @@ class _Newton:
         p = self.p
         K = membrane_stiffness(self.mesh, p.ref, x, p.law, p.C)
         fr = self.free
-        AK = (K.T @ A.T).T  # dense (3nn, 3nn)
-        J = -AK[np.ix_(fr, fr)] / (8.0 * np.pi)
+        # the free rows and columns of A K: one dense BLAS product (K is
+        # element-block dense, ~40 % of 3nn columns per row, so a sparse
+        # product is slower)
+        J = -(A[fr] @ K[:, fr].toarray()) / (8.0 * np.pi)
         J[np.diag_indices_from(J)] += p.Ca * np.tile(EXTENSION, self.mesh.n_nodes)[fr]
         scale = self.scale
         P = np.zeros((self.nf + 1, self.nf + 1))
@@ -209,13 +214,8 @@ class _Newton:
             if bad:
                 reason = bad
                 break
-            moved = 0.0 if plan is None else np.abs(x - plan_x).max()
-            if plan is None or (moved > 2e-2 and self.history and self.history[-1] > 1e-4):
-                # the quadrature plan (tiers, closest points) follows large
-                # moves only: near convergence the discrete operator is kept
-                # fixed so that Newton converges to its exact zero
+            if plan is None:
                 plan, plan_x = plan_single_layer(self.mesh, x), x
-                R = None
             if R is None:
                 R, info = self.residual(z, plan)
             if not np.all(np.isfinite(R)):
@@ -244,6 +244,8 @@ class _Newton:
                 # (the continuation then halves its step), do not burn iterations
                 reason = "Newton stagnated"
                 break
+            if info["A"] is None:   # the trial point was expected to converge but did not
+                info["A"] = single_layer_matrix(self.mesh, x, plan)
             if lu is None or self._last_gmres > 10:
                 lu = self.preconditioner(x, info["A"], info["nu"])
             Rn = np.linalg.norm(R)
@@ -253,26 +255,45 @@ class _Newton:
             # Newton fixed point is set by the full-accuracy residual.
             cheap = plan_single_layer(self.mesh, x, **JACOBIAN_QUADRATURE)
             jv = self._jacobian_action(z, info, cheap)
-            Jop = spla.LinearOperator((z.size, z.size), matvec=jv)
-            Mop = spla.LinearOperator((z.size, z.size),
-                                      matvec=lambda r: sla.lu_solve(lu, r, check_finite=False))
+
+            def precond(r):
+                return sla.lu_solve(lu, r, check_finite=False)
+
+            # right preconditioning: GMRES minimises the true residual of
+            # J P^-1 y = -R, so its own residual estimate is the Newton
+            # forcing term and no restart cycle is spent on a left-preconditioned
+            # residual that has converged while the true one has not
+            JP = spla.LinearOperator((z.size, z.size), matvec=lambda y: jv(precond(y)))
             count = [0]
 
             def cb(_):
                 count[0] += 1
 
-            dz, _ = spla.gmres(Jop, -R, M=Mop, rtol=self.gmres_tol, atol=0.0, restart=40,
-                               maxiter=3, callback=cb, callback_type="pr_norm")
+            y, _ = spla.gmres(JP, -R, rtol=self.gmres_tol, atol=0.0, restart=60, maxiter=1,
+                              callback=cb, callback_type="pr_norm")
+            dz = precond(y)
             self.n_gmres += count[0]
             self._last_gmres = count[0]
-            # backtracking line search on ||R||
+            # backtracking line search on ||R||.  The quadrature plan (tiers,
+            # closest points) follows large moves only, and is renewed at the
+            # trial point itself so that no residual is spent on it; near
+            # convergence (||u|| <= 1e-4 Ga) the discrete operator stays fixed
+            # so that Newton converges to its exact zero
+            # if the last two residuals extrapolate (linearly) to convergence,
+            # the full step's residual is computed matrix-free: a converged
+            # point needs no operator matrix
+            final = (len(self.history) >= 2 and self.history[-1] ** 2 / self.history[-2]
+                     < 0.5 * self.tol)
             alpha = 1.0
             accepted = False
             for _ in range(8):
                 zt = z + alpha * dz
                 xt, _ = self.unpack(zt)
                 if _fold_check(self.p, xt) is None:
-                    Rt, info_t = self.residual(zt, plan)
+                    plan_t, plan_xt = plan, plan_x
+                    if np.abs(xt - plan_x).max() > 2e-2 and self.history[-1] > 1e-4:
+                        plan_t, plan_xt = plan_single_layer(self.mesh, xt), xt
+                    Rt, info_t = self.residual(zt, plan_t, matrix=not (final and alpha == 1.0))
                     if np.all(np.isfinite(Rt)) and np.linalg.norm(Rt) < (1 - 1e-4 * alpha) * Rn:
                         accepted = True
                         break
@@ -283,6 +304,7 @@ class _Newton:
             if self.verbose:
                 print(f"    gmres its={count[0]} alpha={alpha:g} |dz|={np.abs(dz).max():.2e}")
             z, R, info = zt, Rt, info_t
+            plan, plan_x = plan_t, plan_xt
         x, m = self.unpack(z)
         self.x, self.m = x, m
         if info is None:

@@ -23,7 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .geometry import IMAGES, OctantMesh
-from .kernels import classify_pairs, far_field_matrix, near_field_matrix
+from .kernels import (classify_pairs, far_field_apply, far_field_matrix, near_field_apply,
+                      near_field_matrix)
 from .spectral import gauss
 from .surface import gauss_surface, tangents
 
@@ -75,6 +76,17 @@ def plan_single_layer(mesh: OctantMesh, x: np.ndarray, near: float = 0.6,
                            int(q_up or 2 * mesh.n))
 
 
+def _upsampled_rule(mesh: OctantMesh, xe, plan: SingleLayerPlan):
+    """Lagrange matrix, points and weights of the plan's upsampled Gauss rule
+    (dummies when the plan has no such pairs, e.g. the Jacobian's plan)."""
+    if np.any(plan.rows[:, 6] == 2):
+        Lq, Xq, dA = gauss_surface(mesh, xe, plan.q_up)
+        Wq = np.linalg.norm(dA, axis=-1)
+    else:
+        Lq, Xq, Wq = np.zeros((1, mesh.n)), np.zeros((1, 1, 1, 3)), np.zeros((1, 1, 1))
+    return np.ascontiguousarray(Lq), np.ascontiguousarray(Xq), np.ascontiguousarray(Wq)
+
+
 def single_layer_matrix(mesh: OctantMesh, x: np.ndarray,
                         plan: SingleLayerPlan | None = None,
                         images: np.ndarray = IMAGES) -> np.ndarray:
@@ -87,21 +99,41 @@ def single_layer_matrix(mesh: OctantMesh, x: np.ndarray,
     nn = mesh.n_nodes
     A = np.zeros((nn, 3, nn, 3))
     far_field_matrix(x, xe, J, mesh.conn, mesh.wq, plan.excl, images, A)
-    gr, wr = gauss(plan.q)
-    if np.any(plan.rows[:, 6] == 2):
-        Lq, Xq, dA = gauss_surface(mesh, xe, plan.q_up)
-        Wq = np.linalg.norm(dA, axis=-1)
-    else:  # no upsampled pairs (e.g. the low-order Jacobian plan): skip the work
-        Lq, Xq, Wq = np.zeros((1, mesh.n)), np.zeros((1, 1, 1, 3)), np.zeros((1, 1, 1))
-    near_field_matrix(x, xe, t1, t2, mesh.conn, mesh.xi, mesh.bw, plan.rows, plan.offsets,
-                      images, np.asarray(gr), np.asarray(wr), np.asarray(gr), np.asarray(wr),
-                      np.ascontiguousarray(Xq), np.ascontiguousarray(Wq),
-                      np.ascontiguousarray(Lq), A)
+    gr, wr = (np.asarray(a) for a in gauss(plan.q))
+    Lq, Xq, Wq = _upsampled_rule(mesh, xe, plan)
+    F = np.ascontiguousarray(np.concatenate([xe, t1, t2], axis=-1))   # (E, n, n, 9)
+    FT = np.ascontiguousarray(F.transpose(0, 2, 1, 3))
+    near_field_matrix(x, F, FT, mesh.conn, mesh.xi, mesh.bw, plan.rows, plan.offsets,
+                      images, gr, wr, gr, wr, Xq, Wq, Lq, A)
     return A.reshape(3 * nn, 3 * nn)
+
+
+def single_layer_apply(mesh: OctantMesh, x: np.ndarray, f: np.ndarray,
+                       plan: SingleLayerPlan | None = None,
+                       images: np.ndarray = IMAGES) -> np.ndarray:
+    """int_S S(x_t - x) . f(x) dS at every node (nn, 3) without forming the
+    matrix: the same quadrature as :func:`single_layer_matrix` (equal to
+    round-off), at a fraction of its cost when only one product is needed."""
+    if plan is None:
+        plan = plan_single_layer(mesh, x, images=images)
+    x = np.ascontiguousarray(x, dtype=float)
+    f = np.asarray(f, dtype=float).reshape(-1, 3)
+    xe, t1, t2, J = _element_fields(mesh, x)
+    fe = np.ascontiguousarray(mesh.gather(f))
+    u = np.zeros((mesh.n_nodes, 3))
+    far_field_apply(x, xe, J, fe, mesh.wq, plan.excl, images, u)
+    gr, wr = (np.asarray(a) for a in gauss(plan.q))
+    Lq, Xq, Wq = _upsampled_rule(mesh, xe, plan)
+    fq = np.ascontiguousarray(np.einsum("pk,ql,eklc->epqc", Lq, Lq, fe)) if Xq.shape[1] > 1 \
+        else np.zeros((1, 1, 1, 3))
+    F = np.ascontiguousarray(np.concatenate([xe, t1, t2, fe], axis=-1))   # (E, n, n, 12)
+    FT = np.ascontiguousarray(F.transpose(0, 2, 1, 3))
+    near_field_apply(x, F, FT, mesh.xi, mesh.bw, plan.rows, plan.offsets, images,
+                     gr, wr, gr, wr, Xq, Wq, fq, u)
+    return u
 
 
 def single_layer(mesh: OctantMesh, x: np.ndarray, f: np.ndarray,
                  plan: SingleLayerPlan | None = None, images: np.ndarray = IMAGES) -> np.ndarray:
     """int_S S(x_t - x) . f(x) dS at every node, shape (nn, 3)."""
-    A = single_layer_matrix(mesh, x, plan, images)
-    return (A @ np.asarray(f, dtype=float).reshape(-1)).reshape(-1, 3)
+    return single_layer_apply(mesh, x, f, plan, images)
