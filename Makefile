@@ -4,7 +4,7 @@ VENV    ?= .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
-.PHONY: install demo test test-slow bench data table convergence figures book clean
+.PHONY: install demo test test-slow bench data table convergence convergence-ends quadrature figures book clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -39,12 +39,34 @@ data: $(STAMP)
 	$(BIN)/capscale sweep data/small_deformation.toml --out data/small --progress
 	$(MAKE) table
 	test -f data/convergence.parquet || $(MAKE) convergence
+	test -f data/convergence_ends.parquet || $(MAKE) convergence-ends
+	test -f data/quadrature.json || $(MAKE) quadrature
 
 ## convergence: resolution study of C = 1 (orders 10, 14, 18) from the dataset's states
 convergence: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python benchmarks/convergence_study.py --C 1 --Ca 0.5 1 2 3 \
 	    --resolutions 10,1,8 14,1,8 18,1,8 --from-states data/states/skalak_C1 \
 	    --parquet data/convergence.parquet
+
+## convergence-ends: the high-Ca parts of the C = 1 and C = 5 branches at orders 14 and 18;
+## the order-18 states are reached by continuation in Ca at order 18 (from the coarse state at
+## the first Ca): at the pointed ends the order-14 shape is outside the order-18 Newton basin.
+## Order-18 steps cost 2-12 min each at Ca >= 4.5 (one core); C = 1 at Ca = 5.5 had not
+## converged after 20 min when it was stopped
+ENDS := "skalak 1 3 3.5 4 4.5 5" "skalak 5 3 3.5 4 4.5"
+convergence-ends: $(STAMP)
+	rm -f data/convergence_ends.parquet
+	for e in $(ENDS); do set -- $$e; law=$$1; C=$$2; shift 2; \
+	    dir=data/states/$$law; [ $$law = skalak ] && dir=data/states/skalak_C$$C; \
+	    NUMBA_NUM_THREADS=1 $(BIN)/python benchmarks/convergence_study.py --law $$law --C $$C \
+	        --Ca $$@ --resolutions 14,1,8 18,1,8 --march --from-states $$dir \
+	        --parquet data/convergence_ends.parquet --append || exit 1; done
+
+## quadrature: accuracy of the single-layer quadrature on the extreme states
+quadrature: $(STAMP)
+	NUMBA_NUM_THREADS=1 $(BIN)/python benchmarks/quadrature_study.py --resolve 40 \
+	    --resolve-states skalak_C5/Ca_5.25000.npz skalak_C0.1/Ca_3.00000.npz \
+	    --json data/quadrature.json
 
 ## table: measure the committed states into data/steady_states.parquet
 table: $(STAMP)

@@ -6,8 +6,8 @@ Reports medians over repeats of:
   field, singular, near polar, upsampled Gauss),
 * one continuation step Ca 1 -> 1.25 (Skalak C = 1) from the converged Ca = 1
   state, with the secant predictor through Ca = 0.75 as in a sweep,
-* optionally (--branch) the C = 1 branch Ca = 0.25 ... 3 by continuation from the
-  Ca = 0.25 state (as `capscale sweep` does), and the Ca = 0.25 solve from the sphere.
+* optionally (--branch) the Ca = 0.25 solve from the sphere, and the C = 1 branch
+  Ca = 0.5 ... 3 by continuation from it (as `capscale sweep` does).
 
 The starting states are the dataset's (data/states/skalak_C1) when their
 resolution matches, otherwise they are solved first (not timed).
@@ -50,7 +50,7 @@ def start_state(Ca, res):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--resolution", default=None, help="default: the solver's default")
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--branch", action="store_true", help="also time the C=1 branch to Ca=3")
     ap.add_argument("--json", default=None, help="write results to this file")
     a = ap.parse_args()
@@ -100,8 +100,9 @@ def main():
         t = time.perf_counter()
         st0 = capscale.solve("skalak", 1.0, 0.25, resolution=res)
         out["from_sphere_Ca0.25_s"] = time.perf_counter() - t
+        t_sphere = time.perf_counter() - t
         t = time.perf_counter()
-        st, p = start_state(0.25, res), None
+        st, p = st0, None   # the branch continues from the state just solved from the sphere
         branch = [st]
         for Ca in np.arange(0.5, 3.0001, 0.25):
             st, p = capscale.solve("skalak", 1.0, float(Ca), initial=st, previous=p), st
@@ -109,6 +110,7 @@ def main():
             if not st.converged:
                 break
         out["branch_0.25_to_3_s"] = time.perf_counter() - t
+        out["branch_0.25_to_3_incl_sphere_s"] = out["branch_0.25_to_3_s"] + t_sphere
         out["branch"] = [(s.Ca, s.extents()[0], s.residual, s.converged, round(s.wall_time, 1))
                          for s in branch]
         out["from_sphere_Lc"] = st0.extents()[0]

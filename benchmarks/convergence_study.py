@@ -2,12 +2,14 @@
 
     NUMBA_NUM_THREADS=1 python benchmarks/convergence_study.py --C 1 --Ca 0.5 1 2 3 \
         --resolutions 10,1,8 14,1,8 18,1,8 [--from-states data/states/skalak_C1] \
-        [--parquet data/convergence.parquet]
+        [--parquet data/convergence.parquet [--append]]
 
 Each Ca is solved at the first resolution (by continuation along the list of
 Ca, or from the dataset's state at that Ca with --from-states), then re-solved
 at each further resolution from the previous one; prints one line of
-measurements per (Ca, resolution) and optionally writes them as a table.
+measurements per (Ca, resolution) and optionally writes them as a table
+(--append merges them into an existing one, replacing rows of the same law, C,
+Ca and resolution: one table can hold several branches).
 """
 import argparse
 import time
@@ -29,10 +31,18 @@ def main():
     ap.add_argument("--from-states", default=None,
                     help="folder of a sweep branch: start each Ca from its state there")
     ap.add_argument("--parquet", default=None, help="write the rows to this parquet file")
+    ap.add_argument("--march", action="store_true",
+                    help="solve each finer resolution by continuation in Ca along the list "
+                         "(from that resolution's previous Ca) instead of from the coarser "
+                         "state at the same Ca: needed where the coarse shape is outside the "
+                         "fine discretisation's Newton basin (the pointed branch ends)")
+    ap.add_argument("--append", action="store_true",
+                    help="merge into an existing --parquet file instead of replacing it")
     a = ap.parse_args()
     print("Ca resolution seconds residual multiplier " + " ".join(KEYS))
     rows = []
     branch = None
+    fine = {}   # resolution -> its last converged state (--march)
     for Ca in a.Ca:
         t = time.perf_counter()
         seed = None
@@ -48,7 +58,10 @@ def main():
         for i, res in enumerate(a.resolutions):
             if i:
                 t = time.perf_counter()
-                st = capscale.solve(a.law, a.C, Ca, resolution=res, initial=st)
+                start = fine.get(res) if a.march and res in fine else st
+                st = capscale.solve(a.law, a.C, Ca, resolution=res, initial=start)
+                if st.converged:
+                    fine[res] = st
             if not st.converged:
                 print(Ca, res, "FAILED:", st.reason, flush=True)
                 break
@@ -59,13 +72,26 @@ def main():
             row = m.to_row()
             row.update(resolution=res, seconds=time.perf_counter() - t)
             rows.append(row)
+        if a.parquet:
+            write(rows, a.parquet, a.append)   # after every Ca: an interrupted run keeps its rows
         if seed is None and branch is not None and not branch.converged:
             break
     if a.parquet:
-        import pandas as pd
-
-        pd.DataFrame(rows).to_parquet(a.parquet, index=False)
         print(f"{len(rows)} rows -> {a.parquet}")
+
+
+def write(rows, path, append):
+    """Write the rows (merged into an existing table with ``append``,
+    replacing rows of the same law, C, Ca and resolution)."""
+    import pandas as pd
+
+    table = pd.DataFrame(rows)
+    if append and Path(path).is_file():
+        old = pd.read_parquet(path)
+        key = ["law", "C", "Ca", "resolution"]
+        keep = ~old.set_index(key).index.isin(table.set_index(key).index)
+        table = pd.concat([old[keep], table], ignore_index=True)
+    table.to_parquet(path, index=False)
 
 
 if __name__ == "__main__":

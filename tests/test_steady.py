@@ -67,3 +67,23 @@ def test_bad_parameters_raise(kwargs, match):
 def test_zero_ca_is_the_sphere():
     st = capscale.solve("skalak", 1.0, 0.0, resolution=6)
     assert st.converged and np.allclose(np.abs(st.x).max(axis=0), 1.0)
+
+
+def test_quadrature_override_is_used_and_recorded(state_c1, tmp_path):
+    """A finer single-layer rule moves the steady state by no more than the
+    default rule's quadrature error, and is stored with the state."""
+    fine = capscale.solve("skalak", 1.0, 0.5, initial=state_c1,
+                          quadrature=dict(q=24, q_up=24))
+    assert fine.converged and fine.quadrature == dict(q=24, q_up=24)
+    assert 0 < np.abs(fine.x - state_c1.x).max() < 1e-4
+    back = capscale.load(fine.save(tmp_path / "f.npz"))
+    assert back.quadrature == dict(q=24, q_up=24)
+    assert state_c1.quadrature is None
+
+
+@pytest.mark.parametrize("quad,match", [(dict(qq=3), "unknown quadrature"),
+                                        (dict(q=1), "integer"),
+                                        (dict(near=0.1, polar=0.3), "polar")])
+def test_bad_quadrature_raises(quad, match):
+    with pytest.raises(ValueError, match=match):
+        Problem.make("skalak", 1.0, 1.0, 6, quadrature=quad)

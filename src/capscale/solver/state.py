@@ -43,6 +43,7 @@ class State:
     version: str
     multiplier: float = 0.0  # volume multiplier m / (G a): uniform normal velocity (leak)
     history: list = field(default_factory=list)  # residual per Newton step
+    quadrature: dict | None = None  # single-layer rule override (None: the default)
 
     # ------------------------------------------------------------------
     @property
@@ -69,6 +70,7 @@ class State:
             "volume_multiplier": self.multiplier,
             "iterations": self.iterations, "linear_iterations": self.linear_iterations,
             "wall_time": self.wall_time, "version": self.version,
+            "quadrature": self.quadrature,
         }
 
     def summary_line(self) -> str:
@@ -93,6 +95,8 @@ class State:
             "version": self.version, "multiplier": self.multiplier,
             "history": [float(h) for h in self.history],
         }
+        if self.quadrature:
+            meta["quadrature"] = self.quadrature
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp.npz")
         os.close(fd)
@@ -131,7 +135,8 @@ class State:
                    linear_iterations=int(meta["linear_iterations"]),
                    wall_time=float(meta["wall_time"]), version=meta["version"],
                    multiplier=float(meta.get("multiplier", 0.0)),
-                   history=list(meta.get("history", [])))
+                   history=list(meta.get("history", [])),
+                   quadrature=meta.get("quadrature"))
 
     def to_vtk(self, path, subdivide: bool = True) -> Path:
         """Export the whole closed surface (all eight octants) for ParaView:

@@ -46,6 +46,28 @@ V0 = 4.0 * np.pi / 3.0
 # GLL-only and the full rule (benchmarks/bench_solver.py).
 JACOBIAN_QUADRATURE = dict(near=0.3, polar=0.05, q=8, q_up=10)
 EXTENSION = np.array([1.0, -1.0, 0.0])
+# residual to which intermediate continuation states (waypoints) are solved
+WAYPOINT_TOL = 1e-4
+QUADRATURE_KEYS = ("near", "polar", "q", "q_up")
+
+
+def check_quadrature(quadrature):
+    """Validate a single-layer rule override (None: the default rule)."""
+    if quadrature is None:
+        return None
+    bad = set(quadrature) - set(QUADRATURE_KEYS)
+    if bad:
+        raise ValueError(f"unknown quadrature keys {sorted(bad)}; allowed: {QUADRATURE_KEYS}")
+    q = dict(quadrature)
+    for k in ("near", "polar"):
+        if k in q and not (0.0 <= float(q[k]) <= 2.0):
+            raise ValueError(f"quadrature {k} must be in [0, 2] element diameters, got {q[k]}")
+    for k in ("q", "q_up"):
+        if k in q and not (2 <= int(q[k]) <= 80):
+            raise ValueError(f"quadrature {k} must be an integer in [2, 80], got {q[k]}")
+    if q.get("polar", 0.2) > q.get("near", 0.6):
+        raise ValueError("quadrature polar must not exceed near")
+    return q
 
 
 class SolverError(RuntimeError):
@@ -62,15 +84,16 @@ class Problem:
     C: float
     Ca: float
     prestretch: float = 1.0
+    quadrature: dict | None = None   # single-layer rule (plan_single_layer keywords)
 
     @classmethod
-    def make(cls, law, C, Ca, resolution) -> "Problem":
+    def make(cls, law, C, Ca, resolution, quadrature=None) -> "Problem":
         law, C = check_law(law, C)
         Ca = float(Ca)
         if not np.isfinite(Ca) or Ca < 0:
             raise ValueError(f"capillary number Ca must be finite and >= 0, got {Ca}")
         mesh = build_mesh(resolution)
-        return cls(mesh, Reference.of(mesh), law, C, Ca)
+        return cls(mesh, Reference.of(mesh), law, C, Ca, quadrature=check_quadrature(quadrature))
 
     def with_(self, Ca=None, prestretch=None, C=None) -> "Problem":
         """The same problem at another Ca or hardness C, or with the membrane's
@@ -80,7 +103,12 @@ class Problem:
         ps = self.prestretch if prestretch is None else float(prestretch)
         ref = self.ref if ps == self.prestretch else Reference.of(self.mesh, self.mesh.X / ps)
         C = self.C if C is None else check_law(self.law, C)[1]
-        return Problem(self.mesh, ref, self.law, C, self.Ca if Ca is None else float(Ca), ps)
+        return Problem(self.mesh, ref, self.law, C, self.Ca if Ca is None else float(Ca), ps,
+                       self.quadrature)
+
+    def plan(self, x):
+        """Quadrature plan of the single layer at the shape x."""
+        return plan_single_layer(self.mesh, x, **(self.quadrature or {}))
 
     # -- evaluation -----------------------------------------------------
     def traction(self, x):
@@ -215,7 +243,7 @@ class _Newton:
                 reason = bad
                 break
             if plan is None:
-                plan, plan_x = plan_single_layer(self.mesh, x), x
+                plan, plan_x = self.p.plan(x), x
             if R is None:
                 R, info = self.residual(z, plan)
             if not np.all(np.isfinite(R)):
@@ -274,14 +302,13 @@ class _Newton:
             dz = precond(y)
             self.n_gmres += count[0]
             self._last_gmres = count[0]
-            # backtracking line search on ||R||.  The quadrature plan (tiers,
-            # closest points) follows large moves only, and is renewed at the
-            # trial point itself so that no residual is spent on it; near
-            # convergence (||u|| <= 1e-4 Ga) the discrete operator stays fixed
-            # so that Newton converges to its exact zero
-            # if the last two residuals extrapolate (linearly) to convergence,
-            # the full step's residual is computed matrix-free: a converged
-            # point needs no operator matrix
+            # Backtracking line search on ||R||.  The quadrature plan (tiers,
+            # closest points) follows large moves only, renewed at the trial
+            # point itself so that no residual is spent on it; near convergence
+            # (max|u| <= 1e-4 Ga) the discrete operator stays fixed so that
+            # Newton converges to its exact zero.  When the last two residuals
+            # extrapolate (linearly) to convergence, the full step's residual is
+            # a matrix-free product: a converged point needs no operator matrix.
             final = (len(self.history) >= 2 and self.history[-1] ** 2 / self.history[-2]
                      < 0.5 * self.tol)
             alpha = 1.0
@@ -292,7 +319,7 @@ class _Newton:
                 if _fold_check(self.p, xt) is None:
                     plan_t, plan_xt = plan, plan_x
                     if np.abs(xt - plan_x).max() > 2e-2 and self.history[-1] > 1e-4:
-                        plan_t, plan_xt = plan_single_layer(self.mesh, xt), xt
+                        plan_t, plan_xt = self.p.plan(xt), xt
                     Rt, info_t = self.residual(zt, plan_t, matrix=not (final and alpha == 1.0))
                     if np.all(np.isfinite(Rt)) and np.linalg.norm(Rt) < (1 - 1e-4 * alpha) * Rn:
                         accepted = True
@@ -356,13 +383,15 @@ def resample(state: State, resolution) -> np.ndarray:
 
 def _march(make, x_start, p_start, p_target, first_step, max_step, tol, vol_tol,
            max_newton, gmres_tol, verbose, label="Ca", progress=False, x_prev=None,
-           p_prev=None, min_step_fraction=1.0 / 64.0):
+           p_prev=None, min_step_fraction=1.0 / 64.0, final=True):
     """Adaptive natural-parameter continuation of steady states in a scalar
     parameter p (Ca, or the homotopy pre-stretch) from p_start to p_target,
     ``make(p)`` giving the Problem.  Secant predictor (through ``x_prev`` at
     ``p_prev`` for the first step, if given); the step doubles after a
     success and is halved after a failure (down to ``min_step_fraction`` of
-    the first).
+    the first).  Waypoints (every step short of p_target, and p_target itself
+    when ``final`` is False) are converged only to WAYPOINT_TOL: they are
+    starting points, not results.
     Returns (x, m, converged, reason, umax, verr, newton_its, gmres_its, history)."""
     x, par = x_start, p_start
     xp, parp = x_prev, p_prev
@@ -392,7 +421,10 @@ def _march(make, x_start, p_start, p_target, first_step, max_step, tol, vol_tol,
                     guess = guess * (V0 / vol) ** (1.0 / 3.0)
             if verbose:
                 print(f" {label} = {p_k:.6g} (step {step:.3g})")
-            nw = _Newton(prob_k, guess, tol, vol_tol, max_newton, gmres_tol, verbose)
+            loose = not (final and p_k == p_target)
+            tol_k = max(tol, WAYPOINT_TOL) if loose else tol
+            vtol_k = max(vol_tol, WAYPOINT_TOL) if loose else vol_tol
+            nw = _Newton(prob_k, guess, tol_k, vtol_k, max_newton, gmres_tol, verbose)
             xn, m, conv, reason, umax, verr, it = nw.run()
             tot_it += it
             tot_gm += nw.n_gmres
@@ -422,7 +454,8 @@ def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,
           tol: float = 1e-6, vol_tol: float = 1e-6,
           max_newton: int = 12, gmres_tol: float = 1e-3, ca_step: float = 0.5,
           prestretch: float = 1.1, direct_ca: float = 0.02, verbose: bool = False,
-          progress: bool = False, min_step_fraction: float = 1.0 / 64.0) -> State:
+          progress: bool = False, min_step_fraction: float = 1.0 / 64.0,
+          quadrature: dict | None = None) -> State:
     """Steady state of a capsule (law, C) in planar extension at capillary
     number Ca = mu G a / Gs.
 
@@ -436,6 +469,10 @@ def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,
     moderate Ca is dominated by the nearly isometric (bending-free) normal
     modes, whereas every tensed steady state on the branch is well
     conditioned.  Converged when max|u| <= tol * G a and |V/V0 - 1| <= vol_tol.
+    ``quadrature`` overrides the single-layer rule of the residual
+    (keywords of :func:`~capscale.solver.stokes.plan_single_layer`: near,
+    polar, q, q_up), for quadrature-convergence checks; it is stored with
+    the state.
     A failed solve is returned with ``converged=False`` and a ``reason``;
     the continuation gives up when its step falls below ``min_step_fraction``
     of the first (each halving costs a Newton solve that did not converge).
@@ -443,7 +480,7 @@ def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,
     t0 = time.perf_counter()
     res = Resolution.parse(resolution if resolution is not None else
                            (initial.resolution if initial is not None else None))
-    prob = Problem.make(law, C, Ca, res)
+    prob = Problem.make(law, C, Ca, res, quadrature)
     if initial is not None:
         if not isinstance(initial, State):
             raise TypeError("initial must be a capscale State")
@@ -468,7 +505,8 @@ def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,
         # continuation in the hardness C at the initial state's Ca, then in Ca
         at = prob.with_(Ca=initial.Ca)
         outc = _march(lambda c: at.with_(C=c), x0, initial.C, prob.C,
-                      abs(prob.C - initial.C), abs(prob.C - initial.C), *args, label="C", **kw)
+                      abs(prob.C - initial.C), abs(prob.C - initial.C), *args, label="C",
+                      final=False, **kw)
         if outc[2]:
             x0, n_it0, n_gm0, h_c = outc[0], outc[6], outc[7], outc[8]
         else:
@@ -482,7 +520,8 @@ def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,
         # homotopy: pre-tensed membrane from Ca = 0 to Ca, then release the
         # pre-stretch; avoids the compressed (wrinkling-prone) low-Ca states
         pre = prob.with_(prestretch=prestretch)
-        out = _march(lambda c: pre.with_(Ca=c), x0, 0.0, prob.Ca, 0.1, ca_step, *args, **kw_h)
+        out = _march(lambda c: pre.with_(Ca=c), x0, 0.0, prob.Ca, 0.1, ca_step, *args,
+                     final=False, **kw_h)
         if out[2]:
             n_it, n_gm, h0 = out[6], out[7], out[8]
             out = _march(lambda a: prob.with_(prestretch=a), out[0], prestretch, 1.0,
@@ -504,4 +543,4 @@ def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,
                  iterations=its, linear_iterations=gm,
                  wall_time=time.perf_counter() - t0, version=__version__,
                  multiplier=m / max(prob.Ca, 1e-12),
-                 history=hist)
+                 history=hist, quadrature=prob.quadrature)
