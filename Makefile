@@ -48,12 +48,13 @@ convergence: $(STAMP)
 	    --resolutions 10,1,8 14,1,8 18,1,8 --from-states data/states/skalak_C1 \
 	    --parquet data/convergence.parquet
 
-## convergence-ends: the high-Ca parts of the C = 1 and C = 5 branches at orders 14 and 18;
+## convergence-ends: the high-Ca parts of the paper's branches at orders 14 and 18;
 ## the order-18 states are reached by continuation in Ca at order 18 (from the coarse state at
 ## the first Ca): at the pointed ends the order-14 shape is outside the order-18 Newton basin.
 ## Order-18 steps cost 2-12 min each at Ca >= 4.5 (one core); C = 1 at Ca = 5.5 had not
 ## converged after 20 min when it was stopped
-ENDS := "skalak 1 3 3.5 4 4.5 5" "skalak 5 3 3.5 4 4.5"
+ENDS := "skalak 1 3 3.5 4 4.5 5" "skalak 5 3 3.5 4 4.5" "neo-hookean 0 0.35 0.4 0.41" \
+        "skalak 0.1 2 2.5 3"
 convergence-ends: $(STAMP)
 	rm -f data/convergence_ends.parquet
 	for e in $(ENDS); do set -- $$e; law=$$1; C=$$2; shift 2; \
