@@ -273,6 +273,33 @@ def _side_angles(h, other0, ga, wa, vs, vw, pb):
     return m, npc
 
 
+@njit(cache=True, inline="always")
+def _stage1(Fs, lfix, G):
+    """G = sum_k lfix[k] Fs[k, :]: contract the fixed direction (contiguous rows)."""
+    for i in range(G.shape[0]):
+        G[i] = 0.0
+    for k in range(lfix.shape[0]):
+        wk = lfix[k]
+        for i in range(G.shape[0]):
+            G[i] += wk * Fs[k, i]
+
+
+@njit(cache=True, inline="always")
+def _node_fields(G, lvar, nf, v):
+    """v[:nf] = fields at one angular node (G interpolated with lvar); returns
+    the area element |t_xi x t_eta| (fields 3:9)."""
+    for f in range(nf):
+        v[f] = 0.0
+    for m in range(lvar.shape[0]):
+        wm = lvar[m]
+        for f in range(nf):
+            v[f] += wm * G[nf * m + f]
+    c0 = v[4] * v[8] - v[5] * v[7]
+    c1 = v[5] * v[6] - v[3] * v[8]
+    c2 = v[3] * v[7] - v[4] * v[6]
+    return np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+
+
 @njit(cache=True)
 def _ray_block(Fs, xn, bw, p, fixed_coord, other0, u, wu, h, vs, vw, i0, i1,
                lfix, lvar, G, H, v, Ms):
@@ -289,27 +316,12 @@ def _ray_block(Fs, xn, bw, p, fixed_coord, other0, u, wu, h, vs, vw, i0, i1,
     n = xn.shape[0]
     n9 = n * 9
     lagrange_weights(xn, bw, fixed_coord, lfix)
+    _stage1(Fs, lfix, G)
     for i in range(n9):
-        G[i] = 0.0
         H[i] = 0.0
-    for k in range(n):
-        wk = lfix[k]
-        for i in range(n9):
-            G[i] += wk * Fs[k, i]
     for iv in range(i0, i1):
-        var = other0 + u * (vs[iv] - other0)
-        lagrange_weights(xn, bw, var, lvar)
-        for f in range(9):
-            v[f] = 0.0
-        for m in range(n):
-            wm = lvar[m]
-            for f in range(9):
-                v[f] += wm * G[9 * m + f]
-        c0 = v[4] * v[8] - v[5] * v[7]
-        c1 = v[5] * v[6] - v[3] * v[8]
-        c2 = v[3] * v[7] - v[4] * v[6]
-        Jq = np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
-        w = wu * vw[iv] * u * h * Jq
+        lagrange_weights(xn, bw, other0 + u * (vs[iv] - other0), lvar)
+        w = wu * vw[iv] * u * h * _node_fields(G, lvar, 9, v)
         r0 = p[0] - v[0]
         r1 = p[1] - v[1]
         r2 = p[2] - v[2]
@@ -345,28 +357,11 @@ def _ray_block_apply(Fs, xn, bw, p, fixed_coord, other0, u, wu, h, vs, vw, i0, i
                      lfix, lvar, G, v, acc):
     """As :func:`_ray_block`, but Fs carries the traction as fields 9:12 and
     the Stokeslet is applied to it: acc[3] += integral of S(p - x) f(x) dA."""
-    n = xn.shape[0]
-    n12 = n * 12
     lagrange_weights(xn, bw, fixed_coord, lfix)
-    for i in range(n12):
-        G[i] = 0.0
-    for k in range(n):
-        wk = lfix[k]
-        for i in range(n12):
-            G[i] += wk * Fs[k, i]
+    _stage1(Fs, lfix, G)
     for iv in range(i0, i1):
-        var = other0 + u * (vs[iv] - other0)
-        lagrange_weights(xn, bw, var, lvar)
-        for f in range(12):
-            v[f] = 0.0
-        for m in range(n):
-            wm = lvar[m]
-            for f in range(12):
-                v[f] += wm * G[12 * m + f]
-        c0 = v[4] * v[8] - v[5] * v[7]
-        c1 = v[5] * v[6] - v[3] * v[8]
-        c2 = v[3] * v[7] - v[4] * v[6]
-        w = wu * vw[iv] * u * h * np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+        lagrange_weights(xn, bw, other0 + u * (vs[iv] - other0), lvar)
+        w = wu * vw[iv] * u * h * _node_fields(G, lvar, 12, v)
         r0 = p[0] - v[0]
         r1 = p[1] - v[1]
         r2 = p[2] - v[2]

@@ -21,6 +21,7 @@ only the shape derivative of the Stokes operator, so GMRES needs few iterations.
 """
 from __future__ import annotations
 
+import inspect
 import time
 from dataclasses import dataclass
 
@@ -65,7 +66,8 @@ def check_quadrature(quadrature):
     for k in ("q", "q_up"):
         if k in q and not (2 <= int(q[k]) <= 80):
             raise ValueError(f"quadrature {k} must be an integer in [2, 80], got {q[k]}")
-    if q.get("polar", 0.2) > q.get("near", 0.6):
+    default = {k: v.default for k, v in inspect.signature(plan_single_layer).parameters.items()}
+    if q.get("polar", default["polar"]) > q.get("near", default["near"]):
         raise ValueError("quadrature polar must not exceed near")
     return q
 
