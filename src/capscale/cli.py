@@ -124,7 +124,7 @@ def _cmd_measure(args) -> int:
 
 def _cmd_demo(args) -> int:
     print("capscale demo: Skalak C = 1 capsule, Ca = 0.5, resolution "
-          f"{args.resolution} (order[,nsub[,tip]])")
+          f"{args.resolution} (order[,nsub[,tip[,grade[,layers,ratio]]]])")
     argv = ["solve", "--law", "skalak", "--C", "1", "--Ca", "0.5",
             "--resolution", str(args.resolution)] + (["--out", args.out] if args.out else [])
     return _cmd_solve(build_parser().parse_args(argv))
@@ -216,7 +216,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--Ca", type=_number("Ca", 0.0), required=True,
                    help="capillary number mu G a / Gs")
     s.add_argument("--resolution", default=None,
-                   help="polynomial order, or 'order,nsub[,tip[,grade]]' (default 14,1,8)")
+                   help="polynomial order, or 'order,nsub[,tip[,grade[,layers,ratio]]]' "
+                        "(default 14,1,8; tip layers e.g. 10,1,4,1,4,0.2)")
     s.add_argument("--from", dest="from_state", default=None,
                    help="start from this state file (continuation)")
     s.add_argument("--tol", type=_positive_float("tol"), default=1e-6,

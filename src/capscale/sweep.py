@@ -2,7 +2,8 @@
 
 A sweep is described by a TOML file (``data/sweep.toml``)::
 
-    resolution = "14,1,8"
+    resolution = "14,1,8"           # or "auto" ("auto:<order>"): tip layers chosen
+                                    # from the tip curvature, state by state
     [[branch]]
     law = "skalak"
     C = 0.5
@@ -42,6 +43,7 @@ import numpy as np
 
 from . import __version__
 from ._names import closest_name
+from .solver.adaptive import TipPolicy, is_policy
 from .solver.geometry import Resolution
 from .solver.laws import check_law, exact_label, get_law, same_branch
 from .solver.newton import SolverOptions
@@ -64,7 +66,7 @@ class Branch:
     law: str
     C: float
     Ca: tuple
-    resolution: Resolution = Resolution()
+    resolution: Resolution | TipPolicy = Resolution()   # a fixed mesh, or the tip policy
     options: dict = field(default_factory=dict, hash=False, compare=False)
     start: float | None = None  # Ca of the first solve from the sphere (default: the lowest)
     seed: str | None = None     # start from this branch's state at `start` (continuation in C)
@@ -81,7 +83,11 @@ class Branch:
         """Why the state ``st`` is not this branch's, or None when it is."""
         if not same_branch(st.law, st.C, self.law, self.C):
             return f"it is {get_law(st.law).long_label(st.C)}, not {self.name}"
-        if st.resolution != self.resolution:
+        if isinstance(self.resolution, TipPolicy):
+            if not self.resolution.admits(st.resolution):
+                return (f"its resolution {st.resolution.as_tuple()} is not one of the tip "
+                        f"policy {self.resolution.as_dict()}")
+        elif st.resolution != self.resolution:
             return (f"its resolution {st.resolution.as_tuple()} is not the branch's "
                     f"{self.resolution.as_tuple()}")
         return None
@@ -137,11 +143,23 @@ def _check_keys(d, allowed, where: str) -> None:
             raise SweepError(f"{where}: unknown key {k!r}{hint} (valid: {', '.join(allowed)})")
 
 
+def _parse_resolution(value):
+    """A fixed resolution, or the tip policy for "auto" / "auto:<order>"."""
+    return TipPolicy.parse(value) if is_policy(value) else Resolution.parse(value)
+
+
+def resolution_record(res) -> list | dict:
+    """What a sweep's logs record of a branch's resolution."""
+    if isinstance(res, TipPolicy):
+        return dict(policy="auto", **res.as_dict())
+    return list(res.as_tuple())
+
+
 def parse_spec(spec: dict, resolution=None) -> list[Branch]:
     """Branches from a parsed TOML dict; ``resolution`` overrides the file's."""
     _check_keys(spec, TOP_KEYS, "the sweep file")
     try:
-        res = Resolution.parse(resolution if resolution is not None else spec.get("resolution"))
+        res = _parse_resolution(resolution if resolution is not None else spec.get("resolution"))
     except ValueError as exc:
         raise SweepError(f"resolution: {exc}") from exc
     common = {k: spec[k] for k in SOLVER_OPTIONS if k in spec}
@@ -155,7 +173,7 @@ def parse_spec(spec: dict, resolution=None) -> list[Branch]:
             law, C = check_law(b.get("law", "skalak"), b.get("C", 1.0))
             opts = dict(common, **{k: b[k] for k in SOLVER_OPTIONS if k in b})
             SolverOptions.from_mapping(opts)   # validate the values now, not mid-sweep
-            bres = Resolution.parse(b["resolution"]) if "resolution" in b and resolution is None \
+            bres = _parse_resolution(b["resolution"]) if "resolution" in b and resolution is None \
                 else res
         except (ValueError, TypeError) as exc:
             raise SweepError(f"{where}: {exc}") from exc
@@ -270,7 +288,7 @@ def run_branch(branch: Branch, out, retry_failed: bool = False, threads: int | N
         failures.append(dict(Ca=Ca, law=branch.law, C=branch.C, reason=st.reason,
                              residual=st.residual, direction=direction,
                              from_Ca=None if start is None else start.Ca,
-                             resolution=list(branch.resolution.as_tuple()),
+                             resolution=resolution_record(branch.resolution),
                              wall_time=st.wall_time, version=__version__))
         _write_json_atomic(fpath, failures)
 
@@ -482,7 +500,7 @@ def _run_sweep_locked(branches, out, jobs, scheduler, retry_failed, progress, po
         version=__version__, started=time.strftime("%Y-%m-%dT%H:%M:%S"),
         command=" ".join(sys.argv),
         branches=[dict(name=b.name, law=b.law, C=b.C, Ca=list(b.Ca),
-                       resolution=list(b.resolution.as_tuple()), options=b.options,
+                       resolution=resolution_record(b.resolution), options=b.options,
                        start=b.start, seed=b.seed) for b in branches]))
     _write_json_atomic(log, dict(runs=runs))
     total = sum(len(b.Ca) for b in branches)
@@ -554,7 +572,8 @@ def collect(out, progress: bool = False, skip_bad: bool = False, skipped: list |
     for fj in sorted(out.glob("*/failures.json")):
         for r in _read_failures(fj):
             r = dict(r, branch=fj.parent.name)
-            r["resolution"] = ",".join(str(v) for v in r.get("resolution", []))
+            rr = r.get("resolution", [])
+            r["resolution"] = "auto" if isinstance(rr, dict) else ",".join(str(v) for v in rr)
             fails.append(r)
     data = pd.DataFrame(rows)
     if len(data):

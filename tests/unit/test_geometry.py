@@ -84,3 +84,102 @@ def test_graded_resolution_parsing_and_state_roundtrip(tmp_path):
                linear_iterations=0, wall_time=0.0, version="test")
     back = State.load(st.save(tmp_path / "g.npz"))
     assert back.resolution == r and np.array_equal(back.x, st.x)
+
+
+def test_tip_layers_are_conforming_and_nested_towards_the_tip():
+    from capscale.solver.geometry import tip_layers
+    from capscale.solver.kernels import element_sizes
+
+    # the quadrilaterals tile the quarter face: shoelace areas sum to 1
+    quads = tip_layers(3, 0.2)
+    def shoelace(q):
+        a, b = np.array(q).T
+        return 0.5 * abs(a @ np.roll(b, -1) - b @ np.roll(a, -1))
+    assert len(quads) == 7 and abs(sum(shoelace(q) for q in quads) - 1.0) < 1e-14
+    m = build_mesh((8, 1, 4.0, 1.0, 3, 0.2))
+    assert m.n_elements == 3 + 2 * 3
+    area, vol = area_volume(m, m.X)   # order 8: the sphere to spectral accuracy
+    assert abs(area - 4 * np.pi) < 1e-9 and abs(vol - 4 * np.pi / 3) < 1e-9
+    # conforming: every element edge off the symmetry planes is shared by exactly two elements
+    edges = {}
+    for e in range(m.n_elements):
+        c = m.conn[e]
+        for ed in (c[:, 0], c[:, -1], c[0, :], c[-1, :]):
+            key = tuple(sorted(ed))
+            edges.setdefault(key, []).append(e)
+    for key, owners in edges.items():
+        on_plane = np.any(np.all(m.fixed[list(key)], axis=0))
+        assert len(owners) == (1 if on_plane else 2), (key, owners)
+    # sizes shrink by the ratio towards the tip, whose element is the smallest
+    h = element_sizes(np.ascontiguousarray(m.gather(m.X)))
+    tip_elem = np.flatnonzero((m.conn == m.node_of("tip")).any(axis=(1, 2)))
+    assert tip_elem.size == 1 and h[tip_elem[0]] == h.min()
+    # (ring by ring: the pair of one ring, then the tip square; the polar
+    # remap of tip = 4 shrinks them further towards the pole)
+    ring = h[np.flatnonzero(m.face == 0)][::2]
+    assert np.all(ring[1:] / ring[:-1] < 0.25)
+
+
+def test_tip_layer_resolution_parsing_and_state_roundtrip(tmp_path):
+    from capscale.solver.state import State
+
+    r = Resolution.parse("10,1,4,1,3,0.2")
+    assert (r.layers, r.ratio) == (3, 0.2) and r.as_tuple() == (10, 1, 4.0, 1.0, 3, 0.2)
+    assert r.same_elements(r.finer()) and r.finer().order == 14
+    assert not r.same_elements(Resolution(10, 1, 4.0, 1.0, 3, 0.25))
+    for bad in ((10, 2, 4, 1, 3, 0.2), (10, 1, 4, 1, 3, 1.5), (10, 1, 4, 1, 2.5, 0.2),
+                (10, 1, 4, 1, 3)):
+        with pytest.raises(ValueError):
+            Resolution.parse(bad)
+    m = build_mesh(r)
+    st = State(law="skalak", C=1.0, Ca=0.0, resolution=r, x=m.X.copy(), converged=True,
+               reason="converged", residual=0.0, volume_error=0.0, iterations=0,
+               linear_iterations=0, wall_time=0.0, version="test")
+    back = State.load(st.save(tmp_path / "t.npz"))
+    assert back.resolution == r and np.array_equal(back.x, st.x)
+
+
+def _rounded_cone(X, d, L=4.0, squash=0.3):
+    """A surface of revolution about x (squashed in y) whose tip is a cone
+    rounded at radius ~d: x = L cos(th) - (sqrt(sin(th)^2 + d^2) - d); the
+    tip curvatures are (L + 1/d)/squash^2 (z = 0 section) and L + 1/d (y = 0)."""
+    r = np.hypot(X[:, 1], X[:, 2])
+    th = np.arctan2(r, X[:, 0])
+    s = np.sin(th)
+    f = np.where(r > 0, s / np.where(r > 0, r, 1.0), 1.0)
+    x = L * np.cos(th) - (np.sqrt(s ** 2 + d ** 2) - d)
+    return np.stack([x, squash * X[:, 1] * f, X[:, 2] * f], axis=1)
+
+
+@pytest.mark.parametrize("d", [1e-2, 1e-3, 3e-4])
+def test_tip_layers_resolve_edge_curvatures_the_uniform_mesh_cannot(d):
+    """The interpolation side of the pointed-edge problem: curvature 1/d at
+    the tip.  Four rings of ratio 0.2 at order 10 give it to < 1e-4; the
+    tip-clustered single-element octant misses it by > 1 % even at order 18."""
+    from capscale.analysis.measure import section_curvature
+
+    exact = {2: (4.0 + 1.0 / d) / 0.3 ** 2, 1: 4.0 + 1.0 / d}
+    errors = {}
+    for res in [(18, 1, 8.0), (10, 1, 4.0, 1.0, 4, 0.2)]:
+        m = build_mesh(res)
+        x = _rounded_cone(m.X, d)
+        errors[res] = max(abs(section_curvature(m, x, m.node_of("tip"), p) / exact[p] - 1)
+                          for p in (1, 2))
+    assert errors[(10, 1, 4.0, 1.0, 4, 0.2)] < 1e-4
+    assert errors[(18, 1, 8.0)] > 1e-2
+
+
+def test_tip_layer_curvature_converges_with_order():
+    """At a fixed layered mesh the tip curvature error falls with the order
+    (spectral: measured 1.8e-3, 3.2e-5, 3.9e-7, 5.1e-9 at orders 4-10 for
+    d = 1e-3 and four rings; asserted: each +2 in order gains > 10)."""
+    from capscale.analysis.measure import section_curvature
+
+    d = 1e-3
+    errs = []
+    for order in (4, 6, 8, 10):
+        m = build_mesh((order, 1, 4.0, 1.0, 4, 0.2))
+        x = _rounded_cone(m.X, d)
+        errs.append(abs(section_curvature(m, x, m.node_of("tip"), 2) / ((4 + 1 / d) / 0.09) - 1))
+    rates = np.array(errs[:-1]) / np.array(errs[1:])
+    assert np.all(rates > 10), errs

@@ -141,3 +141,29 @@ def test_branch_start_above_the_lowest_grid_point(tmp_path):
     assert r["solved"] == 2 and r["failed"] is None
     with pytest.raises(SweepError, match="outside"):
         parse_spec({"branch": [dict(law="skalak", C=1.0, Ca_values=[0.01, 0.02], start=0.5)]})
+
+
+def test_sweep_with_the_tip_policy_records_concrete_meshes(tmp_path):
+    """resolution = "auto:<order>": each state carries the mesh it was solved
+    on, one of the policy's, and a resumed sweep accepts them."""
+    from capscale.solver.adaptive import TipPolicy
+
+    spec = {"resolution": "auto:6", "branch": [dict(law="skalak", C=1.0,
+                                                    Ca_values=[0.01, 0.02])]}
+    (b,) = parse_spec(spec)
+    assert b.resolution == TipPolicy(order=6)
+    res = run_sweep([b], tmp_path, jobs=1, progress=False)
+    assert res[0]["solved"] == 2
+    import capscale
+
+    st = capscale.load(tmp_path / "skalak_C1" / "Ca_0.02000.npz")
+    assert b.resolution.admits(st.resolution) and st.resolution.order == 6
+    res = run_sweep([b], tmp_path, jobs=1, progress=False)
+    assert res[0]["loaded"] == 2 and res[0]["solved"] == 0
+    runs = json.loads((tmp_path / "sweep.json").read_text())["runs"]
+    assert runs[-1]["branches"][0]["resolution"]["policy"] == "auto"
+    data, _ = collect(tmp_path)
+    assert set(data["layers"]) == {0}
+    # a state of a fixed mesh does not belong to an auto branch
+    fixed = capscale.solve("skalak", 1.0, 0.01, resolution="6,1,1")
+    assert "tip policy" in b.matches(fixed)

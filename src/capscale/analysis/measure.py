@@ -146,6 +146,8 @@ class Measurements:
     order: int
     nsub: int
     tip_factor: float
+    layers: int
+    ring_ratio: float
     converged: bool
     residual: float
     volume_error: float
@@ -243,5 +245,7 @@ def measure(state) -> Measurements:
     vals = measure_shape(mesh, state.x, state.law, state.C)
     r = state.resolution
     return Measurements(law=state.law, C=state.C, Ca=state.Ca, order=r.order, nsub=r.nsub,
-                        tip_factor=r.tip, converged=state.converged, residual=state.residual,
+                        tip_factor=r.tip, layers=r.layers,
+                        ring_ratio=r.ratio if r.layers else float("nan"),
+                        converged=state.converged, residual=state.residual,
                         volume_error=state.volume_error, version=state.version, **vals)

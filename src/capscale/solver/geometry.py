@@ -11,11 +11,12 @@ cluster.
 
 ``tip`` >= 1 optionally moves nodes towards the +-x poles by a smooth
 symmetric remapping of the polar angle about the x axis (``_to_sphere``),
-which refines the pointed edges that develop at high Ca.  Two remaps exist:
-the trigonometric one (``tip_rate = 0``, algebraic clustering, tip <= 20) and
-the geometric one (``tip_rate > 0``): node spacing grows like
-exp(tip_rate * theta) away from the pole, the continuous form of elements
-graded geometrically towards the tip, from 1/tip of the body's spacing.  Nodes are material
+which refines the pointed edges that develop at high Ca.  ``layers`` >= 1
+refines them with elements instead: the +x quarter face is cut into a small
+square at the tip and ``layers`` rings around it, each ``ratio`` times the
+size of the next, every ring two quadrilaterals split along the diagonal
+(:func:`tip_layers`).  The mesh stays conforming and the +y and +z faces keep
+one element each.  Nodes are material
 points: these are their positions on the reference (undeformed) sphere of
 radius 1.
 """
@@ -41,37 +42,39 @@ class Resolution:
     and ``grade`` >= 1: with nsub >= 2, consecutive elements grow by this
     factor away from the y = 0 and z = 0 planes, so the elements at the tip
     (the corner of the +x face) are the smallest (default 1: uniform;
-    experimental, not used by the dataset), and ``tip_rate``: 0 for the
-    trigonometric polar remap, > 0 for the geometric one (see
-    :func:`polar_remap`)."""
+    experimental, not used by the dataset); ``layers`` >= 1 geometric rings
+    of elements round the tip, each ``ratio`` (in (0, 1)) times the size of
+    the next outer one (nsub = 1, grade = 1 only; 0: none)."""
 
     order: int = 14
     nsub: int = 1
     tip: float = 8.0
     grade: float = 1.0
-    tip_rate: float = 0.0
+    layers: int = 0
+    ratio: float = 0.25
 
     def __post_init__(self):
         if not (isinstance(self.order, (int, np.integer)) and 4 <= self.order <= 40):
             raise ValueError(f"resolution order must be an integer in [4, 40], got {self.order!r}")
         if not (isinstance(self.nsub, (int, np.integer)) and 1 <= self.nsub <= 6):
             raise ValueError(f"resolution nsub must be an integer in [1, 6], got {self.nsub!r}")
-        if not (np.isfinite(self.tip_rate) and 0.0 <= self.tip_rate <= 40.0):
-            raise ValueError(f"resolution tip_rate must be in [0, 40], got {self.tip_rate!r}")
-        if self.tip_rate == 0.0 and not (np.isfinite(self.tip) and 1.0 <= self.tip <= 20.0):
+        if not (np.isfinite(self.tip) and 1.0 <= self.tip <= 20.0):
             raise ValueError(f"resolution tip factor must be in [1, 20], got {self.tip!r}")
-        if self.tip_rate > 0.0 and not (np.isfinite(self.tip) and 2.0 < self.tip <= 1e4):
-            raise ValueError("a geometric tip remap needs a tip factor in (2, 1e4], "
-                             f"got {self.tip!r}")
         if not (np.isfinite(self.grade) and 1.0 <= self.grade <= 50.0):
             raise ValueError(f"resolution grade must be in [1, 50], got {self.grade!r}")
         if self.grade != 1.0 and self.nsub < 2:
             raise ValueError("a graded resolution needs nsub >= 2")
+        if not (isinstance(self.layers, (int, np.integer)) and 0 <= self.layers <= 8):
+            raise ValueError(f"resolution layers must be an integer in [0, 8], got {self.layers!r}")
+        if not (np.isfinite(self.ratio) and 0.01 <= self.ratio <= 0.9):
+            raise ValueError(f"resolution ratio must be in [0.01, 0.9], got {self.ratio!r}")
+        if self.layers and (self.nsub != 1 or self.grade != 1.0):
+            raise ValueError("tip layers need nsub = 1 and grade = 1")
 
     @classmethod
     def parse(cls, value) -> "Resolution":
         """Accept a Resolution, an int order, a tuple (order, nsub[, tip[,
-        grade[, tip_rate]]]) or the same as a comma-separated string."""
+        grade[, layers, ratio]]]) or the same as a comma-separated string."""
         if isinstance(value, Resolution):
             return value
         if value is None:
@@ -85,7 +88,7 @@ class Resolution:
             except ValueError as exc:
                 raise ValueError(f"cannot parse resolution {value!r}") from exc
             value = tuple(nums)
-        if isinstance(value, (tuple, list)) and 1 <= len(value) <= 5:
+        if isinstance(value, (tuple, list)) and 1 <= len(value) <= 6 and len(value) != 5:
             if not all(isinstance(v, (int, float, np.integer, np.floating))
                        and not isinstance(v, bool) and np.isfinite(v) for v in value):
                 raise ValueError(f"resolution entries must be finite numbers: {value!r}")
@@ -93,30 +96,37 @@ class Resolution:
             nsub = int(value[1]) if len(value) > 1 else 1
             tip = float(value[2]) if len(value) > 2 else cls.tip
             grade = float(value[3]) if len(value) > 3 else cls.grade
-            rate = float(value[4]) if len(value) > 4 else cls.tip_rate
-            if order != value[0] or nsub != (value[1] if len(value) > 1 else 1):
-                raise ValueError(f"order and nsub must be integers: {value!r}")
-            return cls(order, nsub, tip, grade, rate)
+            layers = int(value[4]) if len(value) > 4 else cls.layers
+            ratio = float(value[5]) if len(value) > 5 else cls.ratio
+            if (order != value[0] or nsub != (value[1] if len(value) > 1 else 1)
+                    or (len(value) > 4 and layers != value[4])):
+                raise ValueError(f"order, nsub and layers must be integers: {value!r}")
+            return cls(order, nsub, tip, grade, layers, ratio)
         raise ValueError(f"cannot interpret resolution {value!r}")
 
     def finer(self) -> "Resolution":
         """The next finer resolution of the convergence study (order + 4)."""
-        return Resolution(self.order + 4, self.nsub, self.tip, self.grade, self.tip_rate)
+        return Resolution(self.order + 4, self.nsub, self.tip, self.grade, self.layers,
+                          self.ratio)
 
     def as_tuple(self):
-        """(order, nsub, tip), with grade appended when the mesh is graded and
-        tip_rate when the remap is geometric (state files of the older
-        meshes keep their three or four entries)."""
+        """(order, nsub, tip), with grade appended when the mesh is graded,
+        and grade, layers, ratio when it has tip layers (state files of the
+        older meshes keep their three or four entries)."""
         base = (self.order, self.nsub, self.tip)
-        if self.tip_rate != 0.0:
-            return (*base, self.grade, self.tip_rate)
+        if self.layers:
+            return (*base, self.grade, self.layers, self.ratio)
         return base if self.grade == 1.0 else (*base, self.grade)
 
     def same_elements(self, other: "Resolution") -> bool:
         """Do the two resolutions have the same elements (so that resampling
         between them is exact)?"""
-        return ((self.nsub, self.tip, self.grade, self.tip_rate)
-                == (other.nsub, other.tip, other.grade, other.tip_rate))
+        return self.elements() == other.elements()
+
+    def elements(self) -> tuple:
+        """What fixes the elements (everything but the order)."""
+        return (self.nsub, self.tip, self.grade, self.layers,
+                self.ratio if self.layers else None)
 
 
 @dataclass(frozen=True)
@@ -176,42 +186,18 @@ def _face_point(face: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return p
 
 
-def polar_remap(theta: np.ndarray, tip: float, rate: float = 0.0) -> np.ndarray:
-    """Reference polar angle g(theta) (from the +x axis) of the cube point at
-    polar angle theta in [0, pi/2]; g is odd in theta (so the map is analytic
-    at the pole, an element corner) and g(pi/2) = pi/2.
-
-    * rate = 0: g = theta - c sin(2 theta)/2, c = 1 - 1/tip: g'(0) = 1/tip,
-      the equator at most 2x coarser (g'(pi/2) = 1 + c);
-    * rate > 0 (geometric): g' is proportional to
-      cosh(rate theta)/(cosh(rate theta) + tip - 1), which is 1/tip of its
-      plateau at the pole and grows like exp(rate theta) up to the plateau,
-      reached at theta ~ ln(2 tip)/rate.  Closed form, normalised so that
-      g(pi/2) = pi/2."""
-    theta = np.asarray(theta, dtype=float)
-    if rate == 0.0:
-        return theta - 0.5 * (1.0 - 1.0 / tip) * np.sin(2.0 * theta)
-    a = tip - 1.0
-    q = np.sqrt((a - 1.0) / (a + 1.0))
-    root = np.sqrt(a * a - 1.0)
-
-    def primitive(t):
-        return t - (a / rate) * (2.0 / root) * np.arctanh(q * np.tanh(0.5 * rate * t))
-
-    return 0.5 * np.pi * primitive(theta) / primitive(0.5 * np.pi)
-
-
-def _to_sphere(p: np.ndarray, tip: float, rate: float = 0.0) -> np.ndarray:
-    """Project cube points to the unit sphere; unless tip = 1 (and rate = 0),
-    remap the polar angle from the x axis by :func:`polar_remap`: nodes near
-    the +-x poles move closer together, and the map keeps all three mirror
-    symmetries."""
+def _to_sphere(p: np.ndarray, tip: float) -> np.ndarray:
+    """Project cube points to the unit sphere; for tip > 1 remap the polar
+    angle theta from the x axis by g(theta) = theta - c sin(2 theta)/2 with
+    c = 1 - 1/tip: nodes near the +-x poles move closer by the factor tip
+    (g'(0) = 1/tip), the equator is at most 2x coarser (g'(pi/2) = 1 + c), and
+    the map is smooth and keeps all three mirror symmetries."""
     p = p / np.linalg.norm(p, axis=-1, keepdims=True)
-    if tip != 1.0 or rate != 0.0:
+    if tip != 1.0:
+        c = 1.0 - 1.0 / tip
         r = np.hypot(p[..., 1], p[..., 2])
         th = np.arctan2(r, p[..., 0])
-        g = th - 0.5 * (1.0 - 1.0 / tip) * np.sin(2.0 * th) if rate == 0.0 else \
-            polar_remap(th, tip, rate)
+        g = th - 0.5 * c * np.sin(2.0 * th)
         scale = np.where(r > 0, np.sin(g) / np.where(r > 0, r, 1.0), 0.0)
         p = np.stack([np.cos(g), p[..., 1] * scale, p[..., 2] * scale], axis=-1)
         p[..., 0] = np.where(r == 0, np.sign(p[..., 0]) * 1.0, p[..., 0])
@@ -244,29 +230,65 @@ def _face_parameters(face, i, j, t, m, grade):
     return a[:, None] * np.ones((1, n)), b[None, :] * np.ones((n, 1))
 
 
+def tip_layers(layers: int, ratio: float) -> list:
+    """Corners (p00, p10, p11, p01) in quarter-face coordinates (a, b) of the
+    +x quarter face cut round its tip corner (0, 0): ring k (k = 0 outermost)
+    is the L-shaped region between the squares of sides ratio^k and
+    ratio^(k+1), cut along the diagonal into two quadrilaterals; the last
+    element is the square of side ratio^layers at the tip.  Every edge is
+    shared whole by two elements (conforming), and the outer edges a = 1,
+    b = 1 stay whole, so the +y and +z faces need no change."""
+    quads = []
+    for k in range(layers):
+        o, i = ratio ** k, ratio ** (k + 1)
+        quads.append(((i, 0.0), (o, 0.0), (o, o), (i, i)))
+        quads.append(((0.0, i), (i, i), (o, o), (0.0, o)))
+    t = ratio ** layers
+    quads.append(((0.0, 0.0), (t, 0.0), (t, t), (0.0, t)))
+    return quads
+
+
+def _bilinear(corners, t):
+    """(a, b) on the GLL grid of the quadrilateral with these corners."""
+    p00, p10, p11, p01 = (np.array(c, dtype=float) for c in corners)
+    u = t[:, None, None]
+    v = t[None, :, None]
+    ab = (1 - u) * (1 - v) * p00 + u * (1 - v) * p10 + u * v * p11 + (1 - u) * v * p01
+    return ab[..., 0], ab[..., 1]
+
+
+def _element_parameters(res: Resolution, t: np.ndarray):
+    """(face, a, b) of every element of the octant, in mesh order."""
+    m = res.nsub
+    for face in range(3):
+        if face == 0 and res.layers:
+            for corners in tip_layers(res.layers, res.ratio):
+                yield (face, *_bilinear(corners, t))
+            continue
+        for i in range(m):
+            for j in range(m):
+                yield (face, *_face_parameters(face, i, j, t, m, res.grade))
+
+
 def build_mesh(resolution=None) -> OctantMesh:
     """Build the octant mesh for a :class:`Resolution` (or anything it parses)."""
     res = Resolution.parse(resolution)
     xi, wq = gll(res.order)
     n = xi.size
     D = differentiation_matrix(res.order)
-    m = res.nsub
     t = 0.5 * (xi + 1.0)
     elems = []
     faces = []
-    for face in range(3):
-        for i in range(m):
-            for j in range(m):
-                a, b = _face_parameters(face, i, j, t, m, res.grade)
-                P = _to_sphere(_face_point(face, a, b), res.tip, res.tip_rate)
-                # orient so that t_xi x t_eta points outwards
-                txi = np.einsum("ik,kjc->ijc", D, P)
-                teta = np.einsum("jk,ikc->ijc", D, P)
-                c = n // 2
-                if np.dot(np.cross(txi[c, c], teta[c, c]), P[c, c]) < 0:
-                    P = P.transpose(1, 0, 2).copy()
-                elems.append(P)
-                faces.append(face)
+    for face, a, b in _element_parameters(res, t):
+        P = _to_sphere(_face_point(face, a, b), res.tip)
+        # orient so that t_xi x t_eta points outwards
+        txi = np.einsum("ik,kjc->ijc", D, P)
+        teta = np.einsum("jk,ikc->ijc", D, P)
+        c = n // 2
+        if np.dot(np.cross(txi[c, c], teta[c, c]), P[c, c]) < 0:
+            P = P.transpose(1, 0, 2).copy()
+        elems.append(P)
+        faces.append(face)
     E = len(elems)
     pts = np.concatenate([e.reshape(-1, 3) for e in elems])
     # snap exact zeros on symmetry planes (tan(0) = 0 exactly, so they are exact)

@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 from .. import __version__
+from .adaptive import TipPolicy, is_policy, solve_adaptive
 from .continuation import march
 from .geometry import Resolution
 from .interpolation import resample
@@ -58,7 +59,15 @@ def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,
     polar, q, q_up), for quadrature-convergence checks; it is stored with the
     state.  A failed solve is returned with ``converged=False`` and a
     ``reason``.
+
+    ``resolution`` may also be a tip policy (``"auto"``, ``"auto:order"`` or
+    a :class:`~capscale.solver.adaptive.TipPolicy`): the number of tip layers
+    is then chosen from the tip curvature (solver/adaptive.py).
     """
+    if is_policy(resolution):
+        return solve_adaptive(solve, law, C, Ca, TipPolicy.parse(resolution), initial=initial,
+                              previous=previous, options=options, verbose=verbose,
+                              progress=progress, quadrature=quadrature, **option_overrides)
     t0 = time.perf_counter()
     opt = SolverOptions.from_mapping(option_overrides, base=options)
     initial = _as_state(initial, "initial")

@@ -1,0 +1,178 @@
+"""Tip layers chosen from the state: the discretisation follows the pointed edges.
+
+The edge curvatures at the +-x tips grow from O(1) at small Ca to 10^3-10^4
+(units 1/a) at the ends of the branches.  A fixed mesh fine enough for the
+sharpest tip is wasteful at low Ca, and there its tiny tip elements make the
+point curvature sensitive to the quadrature (measured: C = 1, Ca = 1, four
+rings give C_xz 1 % low, one or two rings agree with the uniform meshes).  A
+:class:`TipPolicy` therefore picks the number of rings of
+:func:`~capscale.solver.geometry.tip_layers` from the tip curvature: the
+fewest rings whose tip element, in reference arc length, is at most
+``resolve`` / curvature.  :func:`solve_adaptive` applies it before a solve
+(from the starting state, extrapolated to the target Ca) and after it (from
+the converged state), re-solving on more rings when the tip outgrew its
+mesh.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .geometry import OctantMesh, Resolution
+
+
+@dataclass(frozen=True)
+class TipPolicy:
+    """Order, polar remap and ring ratio of the layered mesh, and the rule
+    for its number of rings: tip element size (reference arc length, about
+    (pi/4) ratio^layers / tip near the pole) <= resolve / curvature."""
+
+    order: int = 10
+    tip: float = 4.0
+    ratio: float = 0.2
+    resolve: float = 1.0
+    max_layers: int = 8
+
+    def __post_init__(self):
+        Resolution(self.order, 1, self.tip, 1.0, 1, self.ratio)   # validates the fields
+        if not (np.isfinite(self.resolve) and 0.01 <= self.resolve <= 100.0):
+            raise ValueError(f"tip policy resolve must be in [0.01, 100], got {self.resolve!r}")
+        if not (isinstance(self.max_layers, (int, np.integer)) and 0 <= self.max_layers <= 8):
+            raise ValueError(f"tip policy max_layers must be in [0, 8], got {self.max_layers!r}")
+
+    def tip_size(self, layers: int) -> float:
+        """Reference arc length of the tip element with ``layers`` rings."""
+        return 0.25 * math.pi * self.ratio ** layers / self.tip
+
+    def layers_for(self, curvature: float) -> int:
+        """The fewest rings that resolve a tip of this curvature."""
+        c = max(float(curvature), 1e-300)
+        for layers in range(self.max_layers + 1):
+            if self.tip_size(layers) * c <= self.resolve:
+                return layers
+        return self.max_layers
+
+    def resolution(self, layers: int) -> Resolution:
+        if layers == 0:
+            return Resolution(self.order, 1, self.tip)
+        return Resolution(self.order, 1, self.tip, 1.0, int(layers), self.ratio)
+
+    def resolution_for(self, curvature: float) -> Resolution:
+        return self.resolution(self.layers_for(curvature))
+
+    def admits(self, res: Resolution) -> bool:
+        """Is ``res`` one of this policy's meshes?"""
+        return res == self.resolution(res.layers)
+
+    def as_dict(self) -> dict:
+        return dict(order=self.order, tip=self.tip, ratio=self.ratio, resolve=self.resolve,
+                    max_layers=self.max_layers)
+
+    @classmethod
+    def parse(cls, value) -> "TipPolicy":
+        """A policy from itself, ``"auto"`` (the defaults), ``"auto:order"``
+        or a dict of its fields."""
+        if isinstance(value, TipPolicy):
+            return value
+        if isinstance(value, dict):
+            bad = set(value) - set(cls.__dataclass_fields__)
+            if bad:
+                raise ValueError(f"unknown tip policy keys {sorted(bad)}; allowed: "
+                                 f"{tuple(cls.__dataclass_fields__)}")
+            return cls(**value)
+        if isinstance(value, str) and value.startswith("auto"):
+            rest = value[4:].lstrip(":")
+            if not rest:
+                return cls()
+            try:
+                return cls(order=int(rest))
+            except ValueError as exc:
+                raise ValueError(f"cannot parse tip policy {value!r} ('auto' or "
+                                 "'auto:order')") from exc
+        raise ValueError(f"cannot interpret tip policy {value!r}")
+
+
+def is_policy(value) -> bool:
+    return isinstance(value, TipPolicy) or (isinstance(value, str) and value.startswith("auto"))
+
+
+def tip_curvature(mesh: OctantMesh, x: np.ndarray) -> float:
+    """The larger edge curvature at the +x tip, max(|C_xy|, |C_xz|)."""
+    from ..analysis.measure import section_curvature
+
+    tip = mesh.node_of("tip")
+    return max(abs(section_curvature(mesh, x, tip, 2)), abs(section_curvature(mesh, x, tip, 1)))
+
+
+def predicted_curvature(state, previous, Ca: float) -> float:
+    """Tip curvature expected at Ca: the state's, extrapolated exponentially
+    in Ca through ``previous`` when it is given and the curvature grows (never
+    less than the state's own)."""
+    c1 = tip_curvature(state.mesh, state.x)
+    if previous is None or previous.Ca == state.Ca:
+        return c1
+    c0 = tip_curvature(previous.mesh, previous.x)
+    if c0 <= 0 or c1 <= c0:
+        return c1
+    rate = math.log(c1 / c0) / (state.Ca - previous.Ca)
+    return c1 * math.exp(max(rate * (Ca - state.Ca), 0.0))
+
+
+# re-solves on more rings after a solve whose tip outgrew its mesh
+MAX_REFINEMENTS = 3
+# from the sphere: the first state (at most this Ca) has no rings, the rest of
+# the way is walked in Ca steps of at most SPHERE_STEP, each step adapting the
+# rings.  An unresolved tip measures too small a curvature (the interpolant
+# rounds it off), so the rings must be chosen before the tip sharpens, from a
+# resolved neighbour, never from the shape they are meant to resolve.
+SPHERE_FIRST_CA = 0.5
+SPHERE_STEP = 0.5
+
+
+def solve_adaptive(solve, law, C, Ca, policy: TipPolicy, initial=None, previous=None,
+                   **kw):
+    """``solve`` (steady.solve) on the policy's mesh for this state: rings
+    from the starting state's curvature (extrapolated to Ca through
+    ``previous``); from the sphere, none up to SPHERE_FIRST_CA and from there
+    steps of SPHERE_STEP in Ca; then, while the converged tip needs more
+    rings, re-solved from itself on them.  The state records the
+    concrete resolution it was solved at, and the work of all its solves."""
+    if initial is None and Ca > SPHERE_FIRST_CA:
+        st = solve_adaptive(solve, law, C, SPHERE_FIRST_CA, policy, **kw)
+        prev = None
+        while st.converged and st.Ca < Ca:
+            nxt = min(Ca, st.Ca + SPHERE_STEP)
+            step = solve_adaptive(solve, law, C, nxt, policy, initial=st, previous=prev, **kw)
+            total = replace(step, iterations=st.iterations + step.iterations,
+                            linear_iterations=st.linear_iterations + step.linear_iterations,
+                            wall_time=st.wall_time + step.wall_time)
+            prev, st = st, total
+        return st
+    if initial is not None:
+        layers = policy.layers_for(predicted_curvature(initial, previous, Ca))
+        layers = max(layers, initial.resolution.layers if policy.admits(initial.resolution)
+                     else 0)
+    else:
+        layers = 0
+    res = policy.resolution(layers)
+    prev = previous if previous is not None and previous.resolution == res else None
+    st = solve(law, C, Ca, resolution=res, initial=initial, previous=prev, **kw)
+    for _ in range(MAX_REFINEMENTS):
+        if not st.converged:
+            break
+        need = policy.layers_for(tip_curvature(st.mesh, st.x))
+        if need <= st.resolution.layers:
+            break
+        finer = solve(law, C, Ca, resolution=policy.resolution(need), initial=st, **kw)
+        if not finer.converged:
+            # keep the coarser converged state, and say why it was not refined
+            st = replace(st, reason=f"converged; refinement to {need} tip layers failed "
+                                    f"({finer.reason})")
+            break
+        st = replace(finer, iterations=st.iterations + finer.iterations,
+                     linear_iterations=st.linear_iterations + finer.linear_iterations,
+                     wall_time=st.wall_time + finer.wall_time,
+                     history=list(st.history) + list(finer.history))
+    return st

@@ -1,0 +1,75 @@
+"""Convergence of steady states at the pointed branch ends, one resolution
+per run: the branch is followed by continuation in Ca at that resolution
+(secant predictor), starting from the dataset's state at the first Ca.
+
+At the pointed ends a coarse shape is outside a fine discretisation's Newton
+basin, so every resolution follows the branch itself instead of being started
+from another resolution's state at the same Ca.  Rows (one per Ca: the
+measurements, seconds, Newton and GMRES counts) are merged into --parquet,
+replacing rows of the same law, C, Ca and resolution; runs of different
+resolutions can go in parallel to separate files.
+
+    NUMBA_NUM_THREADS=1 python studies/tip_convergence.py --C 5 --Ca 3 3.5 4 4.5 \\
+        --seeds data/states/skalak_C5 --resolution 10,1,4,1,4,0.2 --parquet out.parquet
+"""
+import argparse
+import time
+from pathlib import Path
+
+import capscale
+from capscale.analysis.measure import measure
+
+KEYS = ("Lc", "Sc", "Wc", "area_ratio", "C_xy", "C_xz", "tau_L_y", "tau_W_y", "tau_L_z",
+        "tau_max")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--law", default="skalak")
+    ap.add_argument("--C", type=float, default=1.0)
+    ap.add_argument("--Ca", type=float, nargs="+", required=True)
+    ap.add_argument("--seeds", required=True, help="folder of the dataset branch (Ca_*.npz)")
+    ap.add_argument("--resolution", required=True)
+    ap.add_argument("--parquet", required=True)
+    ap.add_argument("--states", default=None, help="also save the states in this folder")
+    a = ap.parse_args()
+    seed = capscale.load(Path(a.seeds) / f"Ca_{a.Ca[0]:.5f}.npz")
+    prev, cur = None, seed
+    rows = []
+    for Ca in a.Ca:
+        t = time.perf_counter()
+        st = capscale.solve(a.law, a.C, Ca, resolution=a.resolution, initial=cur,
+                            previous=prev)
+        sec = time.perf_counter() - t
+        if not st.converged:
+            print(f"{Ca:g} {a.resolution} FAILED after {sec:.0f} s: {st.reason}", flush=True)
+            break
+        m = measure(st)
+        row = m.to_row()
+        row.update(resolution=a.resolution, seconds=sec, newton=st.iterations,
+                   gmres=st.linear_iterations)
+        rows.append(row)
+        print(f"{Ca:g} {a.resolution} {sec:.1f}s newton={st.iterations} gmres="
+              f"{st.linear_iterations} " + " ".join(f"{k}={getattr(m, k):.8g}" for k in KEYS),
+              flush=True)
+        if a.states:
+            Path(a.states).mkdir(parents=True, exist_ok=True)
+            st.save(Path(a.states) / f"{a.law}_C{a.C:g}_Ca_{Ca:.5f}_{a.resolution}.npz")
+        write(rows, a.parquet)
+        prev, cur = (cur if cur.resolution == st.resolution else None), st
+
+
+def write(rows, path):
+    import pandas as pd
+
+    table = pd.DataFrame(rows)
+    if Path(path).is_file():
+        old = pd.read_parquet(path)
+        key = ["law", "C", "Ca", "resolution"]
+        keep = ~old.set_index(key).index.isin(table.set_index(key).index)
+        table = pd.concat([old[keep], table], ignore_index=True)
+    table.to_parquet(path, index=False)
+
+
+if __name__ == "__main__":
+    main()
