@@ -21,14 +21,17 @@ def test_layers_are_the_fewest_that_resolve_the_curvature():
     assert p.resolution(0) == Resolution(10, 1, 4.0)
     assert p.resolution(3) == Resolution(10, 1, 4.0, 1.0, 3, 0.2)
     assert p.admits(p.resolution(2)) and not p.admits(Resolution(14, 1, 8.0))
+    assert p.quadrature(1) is None and p.quadrature(2) == {"q": 25}
+    assert p.quadrature(3, {"q": 40, "near": 1.0}) == {"q": 40, "near": 1.0}
 
 
 def test_policy_parsing_and_errors():
     assert TipPolicy.parse("auto") == TipPolicy()
     assert TipPolicy.parse("auto:12").order == 12
+    assert TipPolicy.parse("auto:12,0.5,30") == TipPolicy(order=12, resolve=0.5, q_layered=30)
     assert TipPolicy.parse({"order": 8, "resolve": 0.5}) == TipPolicy(order=8, resolve=0.5)
     assert is_policy("auto") and is_policy(TipPolicy()) and not is_policy("14,1,8")
-    for bad in ("auto:x", "manual", {"orders": 8}, {"ratio": 2.0}, {"resolve": 0.0}):
+    for bad in ("auto:x", "auto:10,0.5,30,1", "auto:10,x", "manual", {"orders": 8}, {"ratio": 2.0}, {"resolve": 0.0}):
         with pytest.raises(ValueError):
             TipPolicy.parse(bad)
 
@@ -56,8 +59,10 @@ def test_solve_adaptive_refines_until_the_tip_is_resolved():
     carries the work of every solve."""
     calls = []
 
-    def fake_solve(law, C, Ca, resolution, initial=None, previous=None, **kw):
+    def fake_solve(law, C, Ca, resolution, initial=None, previous=None, quadrature=None, **kw):
         calls.append(resolution)
+        # two or more rings get the raised polar order, fewer the default rule
+        assert quadrature == ({"q": 25} if resolution.layers >= 2 else None)
         return _cone_state(resolution, Ca, 0.1 * np.exp(-2.0 * Ca))
 
     p = TipPolicy(order=6)

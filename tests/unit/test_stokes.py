@@ -106,3 +106,22 @@ def test_matrix_free_product_equals_matrix(rule):
     u_mat = (single_layer_matrix(mesh, x, plan) @ f.ravel()).reshape(-1, 3)
     u_free = single_layer_apply(mesh, x, f, plan)
     assert np.abs(u_free - u_mat).max() < 1e-12 * np.abs(u_mat).max()
+
+
+def test_metric_pieces_make_the_polar_rule_accurate_on_stretched_elements():
+    """int_S S(x0 - x) . n dS = 0 exactly on a closed surface.  On a needle
+    ellipsoid (aspect 12 : 0.3 : 1) the elements are stretched and the
+    parametric polar rule loses accuracy; angular pieces that follow the
+    apex metric (aniso = 2) gain more than a factor 3 at the same order
+    (measured: 2.0e-3 -> 1.5e-4 of the largest velocity at order 8)."""
+    from capscale.solver.stokes import single_layer_apply
+
+    mesh = build_mesh((8, 1, 4.0, 1.0, 2, 0.25))
+    x = ellipsoid(mesh, 4.0, 0.3, 1.0)
+    n = _normals(mesh, x)
+    errs = {}
+    for aniso in (0.0, 2.0):
+        u = single_layer_apply(mesh, x, n, plan_single_layer(mesh, x, aniso=aniso))
+        errs[aniso] = np.abs(u).max()
+    scale = np.abs(single_layer_apply(mesh, x, x, plan_single_layer(mesh, x))).max()
+    assert errs[2.0] < errs[0.0] / 3, (errs, scale)

@@ -12,6 +12,12 @@ fewest rings whose tip element, in reference arc length, is at most
 (from the starting state, extrapolated to the target Ca) and after it (from
 the converged state), re-solving on more rings when the tip outgrew its
 mesh.
+
+On two or more rings the polar quadrature needs more points than its default
+(order + 5): measured on C = 5, Ca = 4.5 with four rings at order 10, the
+single-layer velocity is off by up to 4.7e-3 (median 1.1e-4) of G a at the
+default q = 15 and Lc by 5e-5 relative; from q = 25 on, Lc agrees to 5e-6 and
+C_xy to 0.05 %.  The policy therefore raises q to ``q_layered`` there.
 """
 from __future__ import annotations
 
@@ -34,6 +40,7 @@ class TipPolicy:
     ratio: float = 0.2
     resolve: float = 1.0
     max_layers: int = 8
+    q_layered: int = 25
 
     def __post_init__(self):
         Resolution(self.order, 1, self.tip, 1.0, 1, self.ratio)   # validates the fields
@@ -41,6 +48,8 @@ class TipPolicy:
             raise ValueError(f"tip policy resolve must be in [0.01, 100], got {self.resolve!r}")
         if not (isinstance(self.max_layers, (int, np.integer)) and 0 <= self.max_layers <= 8):
             raise ValueError(f"tip policy max_layers must be in [0, 8], got {self.max_layers!r}")
+        if not (isinstance(self.q_layered, (int, np.integer)) and 2 <= self.q_layered <= 80):
+            raise ValueError(f"tip policy q_layered must be in [2, 80], got {self.q_layered!r}")
 
     def tip_size(self, layers: int) -> float:
         """Reference arc length of the tip element with ``layers`` rings."""
@@ -59,6 +68,13 @@ class TipPolicy:
             return Resolution(self.order, 1, self.tip)
         return Resolution(self.order, 1, self.tip, 1.0, int(layers), self.ratio)
 
+    def quadrature(self, layers: int, user: dict | None = None) -> dict | None:
+        """The single-layer rule overrides for a mesh of ``layers`` rings (the
+        caller's own overrides win)."""
+        rule = dict(q=self.q_layered) if layers >= 2 else {}
+        rule.update(user or {})
+        return rule or None
+
     def resolution_for(self, curvature: float) -> Resolution:
         return self.resolution(self.layers_for(curvature))
 
@@ -68,12 +84,12 @@ class TipPolicy:
 
     def as_dict(self) -> dict:
         return dict(order=self.order, tip=self.tip, ratio=self.ratio, resolve=self.resolve,
-                    max_layers=self.max_layers)
+                    max_layers=self.max_layers, q_layered=self.q_layered)
 
     @classmethod
     def parse(cls, value) -> "TipPolicy":
-        """A policy from itself, ``"auto"`` (the defaults), ``"auto:order"``
-        or a dict of its fields."""
+        """A policy from itself, ``"auto"`` (the defaults),
+        ``"auto:order[,resolve[,q_layered]]"`` or a dict of its fields."""
         if isinstance(value, TipPolicy):
             return value
         if isinstance(value, dict):
@@ -87,10 +103,18 @@ class TipPolicy:
             if not rest:
                 return cls()
             try:
-                return cls(order=int(rest))
+                parts = rest.split(",")
+                if len(parts) > 3:
+                    raise ValueError
+                kw = dict(order=int(parts[0]))
+                if len(parts) > 1:
+                    kw["resolve"] = float(parts[1])
+                if len(parts) > 2:
+                    kw["q_layered"] = int(parts[2])
+                return cls(**kw)
             except ValueError as exc:
                 raise ValueError(f"cannot parse tip policy {value!r} ('auto' or "
-                                 "'auto:order')") from exc
+                                 "'auto:order[,resolve[,q_layered]]')") from exc
         raise ValueError(f"cannot interpret tip policy {value!r}")
 
 
@@ -132,7 +156,7 @@ SPHERE_STEP = 0.5
 
 
 def solve_adaptive(solve, law, C, Ca, policy: TipPolicy, initial=None, previous=None,
-                   **kw):
+                   quadrature=None, **kw):
     """``solve`` (steady.solve) on the policy's mesh for this state: rings
     from the starting state's curvature (extrapolated to Ca through
     ``previous``); from the sphere, none up to SPHERE_FIRST_CA and from there
@@ -140,11 +164,12 @@ def solve_adaptive(solve, law, C, Ca, policy: TipPolicy, initial=None, previous=
     rings, re-solved from itself on them.  The state records the
     concrete resolution it was solved at, and the work of all its solves."""
     if initial is None and Ca > SPHERE_FIRST_CA:
-        st = solve_adaptive(solve, law, C, SPHERE_FIRST_CA, policy, **kw)
+        st = solve_adaptive(solve, law, C, SPHERE_FIRST_CA, policy, quadrature=quadrature, **kw)
         prev = None
         while st.converged and st.Ca < Ca:
             nxt = min(Ca, st.Ca + SPHERE_STEP)
-            step = solve_adaptive(solve, law, C, nxt, policy, initial=st, previous=prev, **kw)
+            step = solve_adaptive(solve, law, C, nxt, policy, initial=st, previous=prev,
+                                  quadrature=quadrature, **kw)
             total = replace(step, iterations=st.iterations + step.iterations,
                             linear_iterations=st.linear_iterations + step.linear_iterations,
                             wall_time=st.wall_time + step.wall_time)
@@ -158,14 +183,16 @@ def solve_adaptive(solve, law, C, Ca, policy: TipPolicy, initial=None, previous=
         layers = 0
     res = policy.resolution(layers)
     prev = previous if previous is not None and previous.resolution == res else None
-    st = solve(law, C, Ca, resolution=res, initial=initial, previous=prev, **kw)
+    st = solve(law, C, Ca, resolution=res, initial=initial, previous=prev,
+               quadrature=policy.quadrature(layers, quadrature), **kw)
     for _ in range(MAX_REFINEMENTS):
         if not st.converged:
             break
         need = policy.layers_for(tip_curvature(st.mesh, st.x))
         if need <= st.resolution.layers:
             break
-        finer = solve(law, C, Ca, resolution=policy.resolution(need), initial=st, **kw)
+        finer = solve(law, C, Ca, resolution=policy.resolution(need), initial=st,
+                      quadrature=policy.quadrature(need, quadrature), **kw)
         if not finer.converged:
             # keep the coarser converged state, and say why it was not refined
             st = replace(st, reason=f"converged; refinement to {need} tip layers failed "

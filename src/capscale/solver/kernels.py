@@ -237,11 +237,28 @@ def far_field_matrix(x, xe, Je, conn, wq, excl, images, A):
                                 A[t, a, j, b] += ra * blk[a, b]
 
 
+@njit(cache=True, inline="always")
+def _metric_factor(th, aff, afo, aoo):
+    """|d x/d r| along the parametric ray at angle th from the side's normal
+    (the apex metric a_ff, a_fo, a_oo; afo carries the ray's orientation)."""
+    c = np.cos(th)
+    sn = np.sin(th)
+    return np.sqrt(max(aff * c * c + 2.0 * afo * sn * c + aoo * sn * sn, 1e-300))
+
+
+# sub-angles scanned per piece for the metric criterion of _side_angles
+METRIC_SCAN = 32
+
+
 @njit(cache=True)
-def _side_angles(h, other0, ga, wa, vs, vw, pb):
+def _side_angles(h, other0, ga, wa, vs, vw, pb, aff, afo, aoo, aniso):
     """Angular nodes of one side's two right triangles in polar form: the
     far-edge coordinate vs, weights vw (dv = h / cos^2 theta dtheta) and the
     piece boundaries pb (ray length changes by at most 2x within a piece).
+    With ``aniso`` > 1 a piece also ends where the metric factor |dx/dr| of
+    the ray (apex metric aff, afo, aoo) has changed by that factor: on
+    stretched elements the angular integrand peaks at the short direction,
+    with a width of the inverse aspect ratio (0: the parametric rule only).
     Returns (number of nodes, number of pieces)."""
     qa = ga.shape[0]
     m = 0
@@ -256,6 +273,14 @@ def _side_angles(h, other0, ga, wa, vs, vw, pb):
         tha = 0.0
         while tha < thmax:
             thb = min(thmax, np.arccos(0.5 * np.cos(tha)))
+            if aniso > 1.0 and npc < pb.shape[0] - 4:
+                ga0 = _metric_factor(tha, aff, direc * afo, aoo)
+                for k in range(1, METRIC_SCAN + 1):
+                    th = tha + (thb - tha) * k / METRIC_SCAN
+                    r = _metric_factor(th, aff, direc * afo, aoo) / ga0
+                    if r > aniso or r * aniso < 1.0:
+                        thb = tha + (thb - tha) * max(k - 1, 1) / METRIC_SCAN
+                        break
             if thmax - thb < 1e-3 * thmax:
                 thb = thmax
             for iv in range(qa):
@@ -367,24 +392,26 @@ def _ray_block_apply(Fs, xn, bw, p, fixed_coord, other0, u, wu, h, vs, vw, i0, i
 
 
 @njit(cache=True)
-def polar_element_integral(F, FT, xn, bw, s0, t0, dist, p, gr, wr, ga, wa, M, MT):
+def polar_element_integral(F, FT, xn, bw, s0, t0, dist, p, gr, wr, ga, wa, M, MT,
+                           aniso=0.0):
     """M[k, l, 3a+b] (+ MT[l, k, 3a+b]) += integral over one element of
     S_ab(p - x) l_k(xi) l_l(eta) dA; the caller adds MT transposed to M.
     ``F`` holds (x, t_xi, t_eta) at the nodes, (n, n, 9); ``FT`` its
     transpose in the two node indices.  The rule is :func:`_polar_rule`."""
-    _polar_rule(F, FT, xn, bw, s0, t0, dist, p, gr, wr, ga, wa, M, MT, np.empty(3), False)
+    _polar_rule(F, FT, xn, bw, s0, t0, dist, p, gr, wr, ga, wa, M, MT, np.empty(3), False,
+                aniso)
 
 
 @njit(cache=True)
-def polar_element_apply(F, FT, xn, bw, s0, t0, dist, p, gr, wr, ga, wa, acc):
+def polar_element_apply(F, FT, xn, bw, s0, t0, dist, p, gr, wr, ga, wa, acc, aniso=0.0):
     """acc[3] += integral over one element of S(p - x) f(x) dA, with F
     (n, n, 12) holding (x, t_xi, t_eta, f) at the nodes, FT its transpose."""
     e = np.empty((1, 1, 1))
-    _polar_rule(F, FT, xn, bw, s0, t0, dist, p, gr, wr, ga, wa, e, e, acc, True)
+    _polar_rule(F, FT, xn, bw, s0, t0, dist, p, gr, wr, ga, wa, e, e, acc, True, aniso)
 
 
 @njit(cache=True)
-def _polar_rule(F, FT, xn, bw, s0, t0, dist, p, gr, wr, ga, wa, M, MT, acc, apply):
+def _polar_rule(F, FT, xn, bw, s0, t0, dist, p, gr, wr, ga, wa, M, MT, acc, apply, aniso):
     """Polar quadrature of one element about (s0, t0), as a matrix (M, MT)
     or applied to the traction (acc), see ``apply``.
 
@@ -399,6 +426,7 @@ def _polar_rule(F, FT, xn, bw, s0, t0, dist, p, gr, wr, ga, wa, M, MT, acc, appl
     Johnston & Elliott (2005) that clusters nodes on the scale dist.  Along
     each u one parametric coordinate is constant on a whole side, so
     interpolation is done in two tensor stages shared by all its angles.
+    ``aniso`` > 1 adds angular pieces on stretched elements (:func:`_side_angles`).
     """
     n = xn.shape[0]
     qr = gr.shape[0]
@@ -420,8 +448,11 @@ def _polar_rule(F, FT, xn, bw, s0, t0, dist, p, gr, wr, ga, wa, M, MT, acc, appl
     FTr = FT.reshape(n, n * nf)
     Mr = M.reshape(M.shape[0], M.shape[1] * M.shape[2])
     MTr = MT.reshape(MT.shape[0], MT.shape[1] * MT.shape[2])
-    if dist > 0.0:
+    if dist > 0.0 or aniso > 1.0:
         _interp_fields(F, xn, bw, s0, t0, lx, ly, va)
+    a11 = va[3] * va[3] + va[4] * va[4] + va[5] * va[5] if aniso > 1.0 else 0.0
+    a12 = va[3] * va[6] + va[4] * va[7] + va[5] * va[8] if aniso > 1.0 else 0.0
+    a22 = va[6] * va[6] + va[7] * va[7] + va[8] * va[8] if aniso > 1.0 else 0.0
     for side in range(4):
         if side == 0:
             h = 1.0 - s0
@@ -445,7 +476,10 @@ def _polar_rule(F, FT, xn, bw, s0, t0, dist, p, gr, wr, ga, wa, M, MT, acc, appl
         other0 = t0 if fix_xi else s0
         Fs = Fr if fix_xi else FTr
         Ms = Mr if fix_xi else MTr
-        m, npc = _side_angles(h, other0, ga, wa, vs, vw, pb)
+        # the ray runs along sgn * (fixed direction), turning towards the other
+        aff = a11 if fix_xi else a22
+        aoo = a22 if fix_xi else a11
+        m, npc = _side_angles(h, other0, ga, wa, vs, vw, pb, aff, sgn * a12, aoo, aniso)
         if dist == 0.0:
             for iu in range(qr):
                 u = 0.5 * (gr[iu] + 1.0)
@@ -517,7 +551,7 @@ def upsampled_element_integral(Xq, Wq, Lq, p, M):
 
 @njit(cache=True, parallel=True)
 def near_field_matrix(x, F, FT, conn, xn, bw, rows, offsets, images,
-                      gr, wr, ga, wa, Xq, Wq, Lq, A):
+                      gr, wr, ga, wa, Xq, Wq, Lq, A, aniso=0.0):
     """A[t, a, j, b] += special quadrature of the listed pairs: polar rule for
     tiers 0 and 1, pre-interpolated upsampled Gauss rule for tier 2.
     F (E, n, n, 9): element fields (x, t_xi, t_eta); FT the same with the two
@@ -549,7 +583,7 @@ def near_field_matrix(x, F, FT, conn, xn, bw, rows, offsets, images,
                 MT[:] = 0.0
                 polar_element_integral(F[e], FT[e], xn, bw, rows[r, COL_XI],
                                        rows[r, COL_ETA], rows[r, COL_DIST], p, gr, wr, ga, wa,
-                                       M, MT)
+                                       M, MT, aniso)
                 for k in range(n):
                     for l in range(n):
                         j = conn[e, k, l]
@@ -594,7 +628,8 @@ def far_field_apply(x, xe, Je, fe, wq, excl, images, u):
 
 
 @njit(cache=True, parallel=True)
-def near_field_apply(x, F, FT, xn, bw, rows, offsets, images, gr, wr, ga, wa, Xq, Wq, fq, u):
+def near_field_apply(x, F, FT, xn, bw, rows, offsets, images, gr, wr, ga, wa, Xq, Wq, fq, u,
+                     aniso=0.0):
     """u[t] += special quadrature of the listed pairs applied to the traction:
     polar rule (tiers 0, 1) with F (E, n, n, 12) = (x, t_xi, t_eta, f), or
     the upsampled Gauss rule (tier 2) with the traction fq sampled on it."""
@@ -621,6 +656,6 @@ def near_field_apply(x, F, FT, xn, bw, rows, offsets, images, gr, wr, ga, wa, Xq
                         acc[2] += d2
             else:
                 polar_element_apply(F[e], FT[e], xn, bw, rows[r, COL_XI], rows[r, COL_ETA],
-                                    rows[r, COL_DIST], p, gr, wr, ga, wa, acc)
+                                    rows[r, COL_DIST], p, gr, wr, ga, wa, acc, aniso)
             for c in range(3):
                 u[t, c] += images[img, c] * acc[c]

@@ -12,7 +12,11 @@ Every (target node, image octant, element) pair of the single-layer integral
   per direction;
 * far (not listed in the plan): the element's own GLL rule.
 
-A ``QuadratureRule`` holds the four numbers; a ``SingleLayerPlan`` the pairs
+The polar rule's angular pieces follow the parametric ray length; with
+``aniso`` > 1 they also follow the apex metric, so that stretched elements get
+angular nodes where the integrand peaks (off by default).
+
+A ``QuadratureRule`` holds these numbers; a ``SingleLayerPlan`` the pairs
 that need the first three tiers, as a float table whose columns are named by
 the ``COL_*`` constants below (the numba kernels read it by these names).
 """
@@ -44,6 +48,7 @@ class QuadratureRule:
     polar: float = 0.2
     q: int | None = None
     q_up: int | None = None
+    aniso: float = 0.0
 
     def __post_init__(self):
         for k in ("near", "polar"):
@@ -56,6 +61,9 @@ class QuadratureRule:
                 raise ValueError(f"quadrature {k} must be an integer in [2, 80], got {v!r}")
         if self.polar > self.near:
             raise ValueError("quadrature polar must not exceed near")
+        a = self.aniso
+        if not (isinstance(a, (int, float)) and (a == 0.0 or 1.0 < float(a) <= 10.0)):
+            raise ValueError(f"quadrature aniso must be 0 (off) or in (1, 10], got {a!r}")
 
     @classmethod
     def from_dict(cls, d: dict | None) -> "QuadratureRule":

@@ -81,7 +81,7 @@ def single_layer_matrix(mesh: OctantMesh, x: np.ndarray,
     F = np.ascontiguousarray(np.concatenate([xe, t1, t2], axis=-1))   # (E, n, n, 9)
     FT = np.ascontiguousarray(F.transpose(0, 2, 1, 3))
     near_field_matrix(x, F, FT, mesh.conn, mesh.xi, mesh.bw, plan.rows, plan.offsets,
-                      images, gr, wr, gr, wr, Xq, Wq, Lq, A)
+                      images, gr, wr, gr, wr, Xq, Wq, Lq, A, float(plan.rule.aniso))
     return A.reshape(3 * nn, 3 * nn)
 
 
@@ -106,5 +106,5 @@ def single_layer_apply(mesh: OctantMesh, x: np.ndarray, f: np.ndarray,
     F = np.ascontiguousarray(np.concatenate([xe, t1, t2, fe], axis=-1))   # (E, n, n, 12)
     FT = np.ascontiguousarray(F.transpose(0, 2, 1, 3))
     near_field_apply(x, F, FT, mesh.xi, mesh.bw, plan.rows, plan.offsets, images,
-                     gr, wr, gr, wr, Xq, Wq, fq, u)
+                     gr, wr, gr, wr, Xq, Wq, fq, u, float(plan.rule.aniso))
     return u
