@@ -4,7 +4,7 @@ VENV    ?= .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
-.PHONY: install demo test test-slow lint bench reach tip-resolution edge-fit data table convergence convergence-ends quadrature figures book clean
+.PHONY: install demo test test-slow lint bench reach tip-resolution edge-fit data table convergence convergence-ends convergence-tip quadrature figures book clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -86,6 +86,19 @@ convergence-ends: $(STAMP)
 	    NUMBA_NUM_THREADS=1 $(BIN)/python studies/convergence_study.py --law $$law --C $$C \
 	        --Ca $$@ --resolutions 14,1,8 18,1,8 --march --from-states $$dir \
 	        --parquet data/convergence_ends.parquet --append || exit 1; done
+
+## convergence-tip: the tip-layer policy ('auto': rings chosen from the tip curvature, order 10)
+## against a finer one (order 12, tip elements of half the size, polar order 30) along the
+## pointed end of Skalak C = 5, each following the branch by continuation from the dataset's
+## state at Ca = 3; 'auto' goes on to Ca = 10 (how far the branch reaches). Not part of
+## 'make data' (the dataset is still on the 14,1,8 mesh); about 90 min on one core
+TIP_RUNS := "skalak 5 auto 3 3.5 4 4.5 5 5.5 6 6.5 7 7.5 8 8.5 9 9.5 10" \
+            "skalak 5 auto:12,0.5,30 3 3.5 4 4.5 5"
+convergence-tip: $(STAMP)
+	rm -f data/convergence_tip.parquet
+	for e in $(TIP_RUNS); do set -- $$e; law=$$1; C=$$2; res=$$3; shift 3; \
+	    NUMBA_NUM_THREADS=1 $(BIN)/python studies/tip_convergence.py --law $$law --C $$C \
+	        --Ca $$@ --resolution $$res --parquet data/convergence_tip.parquet || exit 1; done
 
 ## quadrature: accuracy of the single-layer quadrature on the extreme states
 quadrature: $(STAMP)

@@ -6,7 +6,7 @@ is where the adaptive continuation gives up (step below 1/64 of ca_step);
 re-run at a second resolution to show that an end is physical.
 
     NUMBA_NUM_THREADS=1 python experiments/soft_branches.py --C 0 -0.25 \\
-        --resolution 10,1,4,1,4,0.2 --parquet soft.parquet --states soft_states
+        --resolution auto --parquet soft.parquet --states soft_states
 """
 import argparse
 import time
@@ -39,7 +39,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--C", type=float, nargs="+", default=[0.0, -0.25])
     ap.add_argument("--seed", default="data/states/skalak_C0.1/Ca_1.00000.npz")
-    ap.add_argument("--resolution", default="10,1,4,1,4,0.2")
+    ap.add_argument("--resolution", default="auto")
     ap.add_argument("--step", type=float, default=0.25, help="Ca step of the grid")
     ap.add_argument("--Lc-max", type=float, default=3.2)
     ap.add_argument("--Ca-min", type=float, default=0.05)

@@ -10,7 +10,12 @@ replacing rows of the same law, C, Ca and resolution; runs of different
 resolutions can go in parallel to separate files.
 
     NUMBA_NUM_THREADS=1 python studies/tip_convergence.py --C 5 --Ca 3 3.5 4 4.5 \\
-        --seeds data/states/skalak_C5 --resolution 10,1,4,1,4,0.2 --parquet out.parquet
+        --resolution auto --parquet out.parquet
+
+``--resolution`` is a fixed mesh or a tip policy (``auto``, ``auto:12,0.5,30``:
+order 12, tip elements of half the size, polar order 30); the rows record the
+concrete mesh of every state (order, layers, ring_ratio) and the policy label
+(resolution).  ``make convergence-tip`` runs it for data/convergence_tip.parquet.
 """
 import argparse
 import time
@@ -28,12 +33,17 @@ def main():
     ap.add_argument("--law", default="skalak")
     ap.add_argument("--C", type=float, default=1.0)
     ap.add_argument("--Ca", type=float, nargs="+", required=True)
-    ap.add_argument("--seeds", required=True, help="folder of the dataset branch (Ca_*.npz)")
+    ap.add_argument("--seeds", default=None,
+                    help="folder of the dataset branch (Ca_*.npz; default: the dataset's own)")
     ap.add_argument("--resolution", required=True)
     ap.add_argument("--parquet", required=True)
     ap.add_argument("--states", default=None, help="also save the states in this folder")
     a = ap.parse_args()
-    seed = capscale.load(Path(a.seeds) / f"Ca_{a.Ca[0]:.5f}.npz")
+    from capscale.dataset import data_dir
+    from capscale.solver.laws import get_law
+
+    seeds = Path(a.seeds) if a.seeds else data_dir() / "states" / get_law(a.law).branch_name(a.C)
+    seed = capscale.load(seeds / f"Ca_{a.Ca[0]:.5f}.npz")
     prev, cur = None, seed
     rows = []
     for Ca in a.Ca:

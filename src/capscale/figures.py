@@ -221,10 +221,18 @@ def figure7(table, data=None):
     """Fig. 7: edge curvatures (a) C_xy and (b) C_xz at the tip against Lc
     (NH omitted in (b), as in the paper).  Where the convergence tables
     measured it, each point carries its discretisation error |order 14 -
-    order 18| as an error bar; errors above 1 % are ringed."""
+    order 18| as an error bar; errors above 1 % are ringed.  Where the tip
+    layers have resolved a branch (data/convergence_tip.parquet, policy
+    'auto'), its converged curvatures are drawn as stars: the dataset's
+    14,1,8 mesh misses the sharpest tips by up to a factor 3."""
+    import pandas as pd
+
     from .analysis.convergence import load_order_changes
+    from .dataset import data_dir
 
     errs = load_order_changes(("C_xy", "C_xz"), data)
+    tipf = data_dir(data) / "convergence_tip.parquet"
+    tip = pd.read_parquet(tipf) if tipf.is_file() else pd.DataFrame()
     fig, axs = plt.subplots(1, 2, figsize=(12, 4.6))
     _plot_branches(axs[0], table, "Lc", "C_xy")
     _plot_branches(axs[1], table, "Lc", "C_xz", SKALAK, legend=False)
@@ -246,6 +254,17 @@ def figure7(table, data=None):
                 ringed = True
                 ax.plot(bad["Lc"], bad[q], "o", ms=10, mfc="none", mec="tab:red", mew=1.2,
                         zorder=5)
+    starred = False
+    for ax, q in zip(axs, ("C_xy", "C_xz"), strict=True):
+        if tip.empty:
+            break
+        for law, C in (PAPER_BRANCHES if q == "C_xy" else SKALAK):
+            r = tip[(tip["resolution"] == "auto") & (tip["law"] == law)
+                    & np.isclose(tip["C"], C)].sort_values("Ca")
+            if len(r):
+                starred = True
+                ax.plot(r["Lc"], r[q], "*", ms=9, color=STYLE[(law, C)]["color"], mec="k",
+                        mew=0.5, zorder=6)
     for ax, t, q in zip(axs, "ab", (r"$\mathcal{C}_{xy}$", r"$\mathcal{C}_{xz}$"),
                         strict=True):
         ax.set_yscale("log")
@@ -260,6 +279,9 @@ def figure7(table, data=None):
     if ringed:
         handles.append(Line2D([], [], marker="o", ms=10, mfc="none", mec="tab:red", ls=""))
         labels.append("error > 1 %")
+    if starred:
+        handles.append(Line2D([], [], marker="*", ms=9, color="0.5", mec="k", mew=0.5, ls=""))
+        labels.append("tip layers (resolved)")
     fig.legend(handles, labels, loc="lower center", ncol=len(labels), frameon=False,
                fontsize=8.5, bbox_to_anchor=(0.5, -0.02))
     fig.suptitle("Fig. 7: edge curvatures at the tip (errors from data/convergence*.parquet)")

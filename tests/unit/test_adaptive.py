@@ -31,7 +31,8 @@ def test_policy_parsing_and_errors():
     assert TipPolicy.parse("auto:12,0.5,30") == TipPolicy(order=12, resolve=0.5, q_layered=30)
     assert TipPolicy.parse({"order": 8, "resolve": 0.5}) == TipPolicy(order=8, resolve=0.5)
     assert is_policy("auto") and is_policy(TipPolicy()) and not is_policy("14,1,8")
-    for bad in ("auto:x", "auto:10,0.5,30,1", "auto:10,x", "manual", {"orders": 8}, {"ratio": 2.0}, {"resolve": 0.0}):
+    for bad in ("auto:x", "auto:10,0.5,30,1", "auto:10,x", "manual", {"orders": 8},
+                {"ratio": 2.0}, {"resolve": 0.0}):
         with pytest.raises(ValueError):
             TipPolicy.parse(bad)
 

@@ -19,8 +19,19 @@ def test_solve_json_and_state_file(tmp_path, capsys):
     assert "converged" in capsys.readouterr().out
 
 
+def test_solve_with_the_tip_policy(tmp_path, capsys):
+    import capscale
+
+    out = tmp_path / "auto.npz"
+    rc = main(["solve", "--C", "1", "--Ca", "0.05", "--resolution", "auto:6", "--out", str(out)])
+    assert rc == 0
+    st = capscale.load(out)
+    assert st.resolution.order == 6 and st.resolution.tip == 4.0 and st.converged
+
+
 @pytest.mark.parametrize("argv", [
     ["solve", "--C", "-2", "--Ca", "1", "--resolution", "6"],
+    ["solve", "--Ca", "1", "--resolution", "auto:x"],
     ["solve", "--Ca", "abc"],
     ["solve", "--Ca", "1", "--resolution", "3"],
     ["solve", "--Ca", "1", "--law", "rubber"],
