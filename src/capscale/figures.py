@@ -284,7 +284,8 @@ def figure7(table, data=None):
         labels.append("tip layers (resolved)")
     fig.legend(handles, labels, loc="lower center", ncol=len(labels), frameon=False,
                fontsize=8.5, bbox_to_anchor=(0.5, -0.02))
-    fig.suptitle("Fig. 7: edge curvatures at the tip (errors from data/convergence*.parquet)")
+    fig.suptitle("Fig. 7: edge curvatures at the tip (error bars: data/convergence*.parquet"
+                 + ("; stars: tip layers, data/convergence_tip.parquet)" if starred else ")"))
     fig.tight_layout(rect=(0, 0.06, 1, 0.95))
     return fig
 

@@ -108,20 +108,37 @@ def test_matrix_free_product_equals_matrix(rule):
     assert np.abs(u_free - u_mat).max() < 1e-12 * np.abs(u_mat).max()
 
 
-def test_metric_pieces_make_the_polar_rule_accurate_on_stretched_elements():
-    """int_S S(x0 - x) . n dS = 0 exactly on a closed surface.  On a needle
-    ellipsoid (aspect 12 : 0.3 : 1) the elements are stretched and the
-    parametric polar rule loses accuracy; angular pieces that follow the
-    apex metric (aniso = 2) gain more than a factor 3 at the same order
-    (measured: 2.0e-3 -> 1.5e-4 of the largest velocity at order 8)."""
-    from capscale.solver.stokes import single_layer_apply
+def _flat_element_trace(aspect, q, aniso, order=8):
+    """trace of the polar rule's integral of the Stokeslet over the flat
+    element [0, aspect] x [0, 1] seen from its corner node: 4 int dA / r."""
+    from capscale.solver.kernels import polar_element_integral
+    from capscale.solver.spectral import barycentric_weights, gauss, gll
 
-    mesh = build_mesh((8, 1, 4.0, 1.0, 2, 0.25))
-    x = ellipsoid(mesh, 4.0, 0.3, 1.0)
-    n = _normals(mesh, x)
-    errs = {}
-    for aniso in (0.0, 2.0):
-        u = single_layer_apply(mesh, x, n, plan_single_layer(mesh, x, aniso=aniso))
-        errs[aniso] = np.abs(u).max()
-    scale = np.abs(single_layer_apply(mesh, x, x, plan_single_layer(mesh, x))).max()
-    assert errs[2.0] < errs[0.0] / 3, (errs, scale)
+    xi = np.asarray(gll(order)[0])
+    n = xi.size
+    X, Y = np.meshgrid(xi, xi, indexing="ij")
+    F = np.zeros((n, n, 9))
+    F[..., 0], F[..., 1] = aspect * (X + 1) / 2, (Y + 1) / 2
+    F[..., 3], F[..., 7] = aspect / 2, 0.5          # t_xi, t_eta
+    gr, wr = (np.asarray(a) for a in gauss(q))
+    M, MT = np.zeros((n, n, 9)), np.zeros((n, n, 9))
+    polar_element_integral(F, np.ascontiguousarray(F.transpose(1, 0, 2)), xi,
+                           barycentric_weights(xi), -1.0, -1.0, 0.0, np.zeros(3), gr, wr, gr,
+                           wr, M, MT, aniso)
+    tot = M.sum(axis=(0, 1)) + MT.sum(axis=(0, 1))
+    return tot[0] + tot[4] + tot[8]
+
+
+@pytest.mark.parametrize("aspect", [20.0, 50.0])
+def test_metric_pieces_make_the_polar_rule_exact_on_stretched_elements(aspect):
+    """int over [0, a] x [0, 1] of dA / r from a corner is
+    a asinh(1/a) + asinh(a).  The parametric polar rule (q = 13) misses it by
+    1.1e-5 (aspect 20) and 1.3e-4 (aspect 50); angular pieces that follow the
+    apex metric (aniso = 2) give it to round-off; on a square element both are
+    exact."""
+    exact = 4 * (aspect * np.arcsinh(1 / aspect) + np.arcsinh(aspect))
+    plain = abs(_flat_element_trace(aspect, 13, 0.0) / exact - 1)
+    metric = abs(_flat_element_trace(aspect, 13, 2.0) / exact - 1)
+    assert plain > 1e-6 and metric < 1e-12
+    square = 4 * 2 * np.arcsinh(1.0)
+    assert abs(_flat_element_trace(1.0, 13, 0.0) / square - 1) < 1e-12

@@ -1,0 +1,91 @@
+"""The tip-layer policy at the pointed ends of Skalak C = 5 and C = 1, from
+data/convergence_tip.parquet (make convergence-tip): the bounds README and
+book/limits.md quote, that every state's tip was resolved by the rule of the
+policy, how far the branch reaches, and one row recomputed."""
+import numpy as np
+import pandas as pd
+import pytest
+
+from capscale.dataset import data_dir, load_table
+from capscale.solver.adaptive import TipPolicy
+
+BASE, FINE = "auto", "auto:12,0.5,30"
+SMOOTH = ("Lc", "Sc", "Wc", "area_ratio")
+# (law, C, Ca range, columns, bound) as quoted in README / book/limits.md
+CURVATURES = ("C_xy", "C_xz")
+TENSIONS = ("tau_L_y", "tau_W_y", "tau_L_z", "tau_max")
+BOUNDS = [
+    ("skalak", 5.0, (3.0, 4.5), SMOOTH, 5e-6),
+    ("skalak", 5.0, (3.0, 5.0), SMOOTH, 1.5e-5),
+    ("skalak", 5.0, (3.0, 5.0), CURVATURES, 3e-3),
+    ("skalak", 5.0, (3.0, 5.0), TENSIONS, 7e-5),
+    ("skalak", 1.0, (3.0, 4.0), SMOOTH, 7e-6),
+    ("skalak", 1.0, (3.0, 5.0), SMOOTH, 2e-5),
+    ("skalak", 1.0, (3.0, 5.0), CURVATURES, 1.2e-3),
+    ("skalak", 1.0, (3.0, 5.0), TENSIONS, 5e-5),
+]
+
+
+def table():
+    return pd.read_parquet(data_dir() / "convergence_tip.parquet")
+
+
+def changes(law, C, ca_range, columns):
+    t = table()
+    t = t[(t.law == law) & np.isclose(t.C, C) & (t.Ca >= ca_range[0] - 1e-9)
+          & (t.Ca <= ca_range[1] + 1e-9)]
+    b = t[t.resolution == BASE].set_index("Ca")
+    f = t[t.resolution == FINE].set_index("Ca")
+    both = b.index.intersection(f.index)
+    return (b.loc[both, list(columns)] / f.loc[both, list(columns)] - 1).abs()
+
+
+@pytest.mark.parametrize("law,C,ca_range,columns,bound", BOUNDS,
+                         ids=[f"{b[0]}-C{b[1]:g}-{b[3][0]}..-{b[4]:g}" for b in BOUNDS])
+def test_quoted_tip_bounds_hold(law, C, ca_range, columns, bound):
+    d = changes(law, C, ca_range, columns)
+    assert len(d) >= 3, "too few states with both policies"
+    print(d.to_string(float_format=lambda v: f"{v:.2e}"))
+    assert d.max().max() <= bound
+
+
+def test_every_state_is_converged_and_its_tip_resolved():
+    t = table()
+    assert (t.residual <= 1e-6).all()
+    for label in (BASE, FINE):
+        p = TipPolicy.parse(label)
+        r = t[t.resolution == label]
+        assert len(r) and (r.order == p.order).all()
+        tip = np.maximum(r.C_xy.abs(), r.C_xz.abs())
+        sizes = np.array([p.tip_size(L) for L in r.layers])
+        assert np.all(sizes * tip <= p.resolve), r[["Ca", "layers", "C_xy", "C_xz"]]
+    # the rings follow the tip: more of them as it sharpens
+    b = t[t.resolution == BASE].sort_values("Ca")
+    assert (np.diff(b.layers) >= 0).all() and b.layers.iloc[-1] > b.layers.iloc[0]
+
+
+def test_dataset_mesh_underestimates_the_sharpest_tips():
+    """The 14,1,8 mesh of the dataset: its C_xy at C = 5 falls short of the
+    resolved one by more than a third at Ca >= 4.5 (the downturn of fig. 7
+    is this artefact); the lengths agree to 1e-4."""
+    t = table()
+    b = t[(t.resolution == BASE) & np.isclose(t.C, 5.0)].set_index("Ca")
+    d = load_table()
+    d = d[(d.law == "skalak") & np.isclose(d.C, 5.0)].set_index("Ca")
+    common = [c for c in b.index if c in d.index and c >= 4.5]
+    assert common
+    assert (d.loc[common, "C_xy"] / b.loc[common, "C_xy"] < 2 / 3).all()
+    assert ((d.loc[common, "Lc"] / b.loc[common, "Lc"] - 1).abs() < 1e-4).all()
+
+
+def test_recomputed_row_matches_the_table():
+    """The first state of the C = 5 run (Ca = 3 from the dataset's state)
+    solved again agrees with its row."""
+    import capscale
+    from capscale.analysis.measure import measure
+
+    row = table().query("resolution == @BASE and C == 5.0 and Ca == 3.0").iloc[0]
+    seed = capscale.load(data_dir() / "states" / "skalak_C5" / "Ca_3.00000.npz")
+    m = measure(capscale.solve("skalak", 5.0, 3.0, resolution=BASE, initial=seed))
+    assert m.layers == row.layers
+    assert abs(m.Lc / row.Lc - 1) < 1e-7 and abs(m.C_xy / row.C_xy - 1) < 1e-4
