@@ -59,9 +59,13 @@ def test_every_state_is_converged_and_its_tip_resolved():
         tip = np.maximum(r.C_xy.abs(), r.C_xz.abs())
         sizes = np.array([p.tip_size(L) for L in r.layers])
         assert np.all(sizes * tip <= p.resolve), r[["Ca", "layers", "C_xy", "C_xz"]]
-    # the rings follow the tip: more of them as it sharpens
-    b = t[t.resolution == BASE].sort_values("Ca")
-    assert (np.diff(b.layers) >= 0).all() and b.layers.iloc[-1] > b.layers.iloc[0]
+    # the rings follow the tip along each branch: more of them as it sharpens
+    grew = False
+    for _, b in t[t.resolution == BASE].groupby(["law", "C"]):
+        b = b.sort_values("Ca")
+        assert (np.diff(b.layers) >= 0).all()
+        grew |= b.layers.iloc[-1] > b.layers.iloc[0]
+    assert grew
 
 
 def test_dataset_mesh_underestimates_the_sharpest_tips():
