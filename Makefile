@@ -90,10 +90,10 @@ convergence-ends: $(STAMP)
 ## convergence-tip: the tip-layer policy ('auto': rings chosen from the tip curvature, order 10)
 ## against a finer one (order 12, tip elements of half the size, polar order 30) along the
 ## pointed ends of Skalak C = 5 and C = 1, each following its branch by continuation from the
-## dataset's state at Ca = 3; 'auto' goes on along C = 5 to Ca = 8 (the committed run was stopped
+## dataset's state at Ca = 3; 'auto' goes on along C = 5 to Ca = 8.5.5 (the committed run was stopped
 ## there for time; the branch had not failed). Not part of 'make data' (the dataset is still on
 ## the 14,1,8 mesh); about 2 h on one core
-TIP_RUNS := "skalak 5 auto 3 3.5 4 4.5 5 5.5 6 6.5 7 7.5 8" \
+TIP_RUNS := "skalak 5 auto 3 3.5 4 4.5 5 5.5 6 6.5 7 7.5 8 8.5" \
             "skalak 5 auto:12,0.5,30 3 3.5 4 4.5 5" \
             "skalak 1 auto 3 3.5 4 4.5 5" \
             "skalak 1 auto:12,0.5,30 3 3.5 4 4.5 5"

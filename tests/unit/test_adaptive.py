@@ -77,3 +77,4 @@ def test_solve_adaptive_refines_until_the_tip_is_resolved():
     st2 = solve_adaptive(fake_solve, "skalak", 1.0, 2.6, p, initial=st,
                          previous=_cone_state(st.resolution, 2.4, 0.1 * np.exp(-4.8)))
     assert len(calls) == 1 and st2.resolution.layers >= st.resolution.layers
+

@@ -177,8 +177,9 @@ def solve_adaptive(solve, law, C, Ca, policy: TipPolicy, initial=None, previous=
         return st
     if initial is not None:
         layers = policy.layers_for(predicted_curvature(initial, previous, Ca))
-        layers = max(layers, initial.resolution.layers if policy.admits(initial.resolution)
-                     else 0)
+        if Ca >= initial.Ca and policy.admits(initial.resolution):
+            # going up, the tip only sharpens: never fewer rings than the start had
+            layers = max(layers, initial.resolution.layers)
     else:
         layers = 0
     res = policy.resolution(layers)
