@@ -16,8 +16,8 @@ mesh.
 On two or more rings the polar quadrature needs more points than its default
 (order + 5): measured on C = 5, Ca = 4.5 with four rings at order 10, the
 single-layer velocity is off by up to 4.7e-3 (median 1.1e-4) of G a at the
-default q = 15 and Lc by 5e-5 relative; from q = 25 on, Lc agrees to 5e-6 and
-C_xy to 0.05 %.  The policy therefore raises q to ``q_layered`` there.
+default q = 15 and Lc by 5e-5 relative; the rules with q >= 25 give Lc within
+1e-5 of each other and C_xy within 0.05 %.  The policy therefore raises q to ``q_layered`` there.
 """
 from __future__ import annotations
 
