@@ -23,6 +23,7 @@ from pathlib import Path
 
 import capscale
 from capscale.analysis.measure import measure
+from convergence_study import write   # studies/ is on the path when run as a script
 
 KEYS = ("Lc", "Sc", "Wc", "area_ratio", "C_xy", "C_xz", "tau_L_y", "tau_W_y", "tau_L_z",
         "tau_max")
@@ -65,20 +66,8 @@ def main():
         if a.states:
             Path(a.states).mkdir(parents=True, exist_ok=True)
             st.save(Path(a.states) / f"{a.law}_C{a.C:g}_Ca_{Ca:.5f}_{a.resolution}.npz")
-        write(rows, a.parquet)
-        prev, cur = (cur if cur.resolution == st.resolution else None), st
-
-
-def write(rows, path):
-    import pandas as pd
-
-    table = pd.DataFrame(rows)
-    if Path(path).is_file():
-        old = pd.read_parquet(path)
-        key = ["law", "C", "Ca", "resolution"]
-        keep = ~old.set_index(key).index.isin(table.set_index(key).index)
-        table = pd.concat([old[keep], table], ignore_index=True)
-    table.to_parquet(path, index=False)
+        write(rows, a.parquet, append=True)
+        prev, cur = cur, st   # solve ignores a previous state of another mesh
 
 
 if __name__ == "__main__":

@@ -83,13 +83,11 @@ class Branch:
         """Why the state ``st`` is not this branch's, or None when it is."""
         if not same_branch(st.law, st.C, self.law, self.C):
             return f"it is {get_law(st.law).long_label(st.C)}, not {self.name}"
-        if isinstance(self.resolution, TipPolicy):
-            if not self.resolution.admits(st.resolution):
-                return (f"its resolution {st.resolution.as_tuple()} is not one of the tip "
-                        f"policy {self.resolution.as_dict()}")
-        elif st.resolution != self.resolution:
-            return (f"its resolution {st.resolution.as_tuple()} is not the branch's "
-                    f"{self.resolution.as_tuple()}")
+        if not self.resolution.admits(st.resolution):
+            what = ("one of the tip policy's" if isinstance(self.resolution, TipPolicy)
+                    else "the branch's")
+            return (f"its resolution {st.resolution.as_tuple()} is not {what} "
+                    f"{resolution_record(self.resolution)}")
         return None
 
     def failures_path(self, out: Path) -> Path:

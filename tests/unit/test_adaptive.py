@@ -71,7 +71,7 @@ def test_solve_adaptive_refines_until_the_tip_is_resolved():
     c = tip_curvature(st.mesh, st.x)
     assert p.tip_size(st.resolution.layers) * c <= p.resolve
     assert calls[0].layers == 0 and len(calls) >= 2
-    assert st.iterations == len(calls) and st.wall_time == len(calls)
+    assert st.iterations == len(calls) and st.linear_iterations == 2 * len(calls)
     # from a resolved neighbour with a predictor, one solve suffices
     calls.clear()
     st2 = solve_adaptive(fake_solve, "skalak", 1.0, 2.6, p, initial=st,

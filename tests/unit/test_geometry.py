@@ -68,8 +68,20 @@ def test_graded_mesh_is_conforming_and_graded_towards_the_tip():
     assert np.allclose(np.diff(s)[1:] / np.diff(s)[:-1], 3.0) and s[0] == 0 and s[-1] == 1
 
 
-def test_graded_resolution_parsing_and_state_roundtrip(tmp_path):
+def _assert_state_roundtrip(r, path):
+    """A state on the reference mesh of ``r`` saved and loaded keeps its
+    resolution and positions."""
     from capscale.solver.state import State
+
+    m = build_mesh(r)
+    st = State(law="skalak", C=1.0, Ca=0.0, resolution=r, x=m.X.copy(), converged=True,
+               reason="converged", residual=0.0, volume_error=0.0, iterations=0,
+               linear_iterations=0, wall_time=0.0, version="test")
+    back = State.load(st.save(path))
+    assert back.resolution == r and np.array_equal(back.x, st.x)
+
+
+def test_graded_resolution_parsing_and_state_roundtrip(tmp_path):
 
     r = Resolution.parse("10,3,4,2.5")
     assert r.grade == 2.5 and r.as_tuple() == (10, 3, 4.0, 2.5)
@@ -78,12 +90,7 @@ def test_graded_resolution_parsing_and_state_roundtrip(tmp_path):
         (12, 3, 4.0, 2.5)))
     with pytest.raises(ValueError, match="nsub >= 2"):
         Resolution(10, 1, 8.0, 2.0)
-    m = build_mesh(r)
-    st = State(law="skalak", C=1.0, Ca=0.0, resolution=r, x=m.X.copy(), converged=True,
-               reason="converged", residual=0.0, volume_error=0.0, iterations=0,
-               linear_iterations=0, wall_time=0.0, version="test")
-    back = State.load(st.save(tmp_path / "g.npz"))
-    assert back.resolution == r and np.array_equal(back.x, st.x)
+    _assert_state_roundtrip(r, tmp_path / "g.npz")
 
 
 def test_tip_layers_are_conforming_and_nested_towards_the_tip():
@@ -121,7 +128,6 @@ def test_tip_layers_are_conforming_and_nested_towards_the_tip():
 
 
 def test_tip_layer_resolution_parsing_and_state_roundtrip(tmp_path):
-    from capscale.solver.state import State
 
     r = Resolution.parse("10,1,4,1,3,0.2")
     assert (r.layers, r.ratio) == (3, 0.2) and r.as_tuple() == (10, 1, 4.0, 1.0, 3, 0.2)
@@ -131,12 +137,7 @@ def test_tip_layer_resolution_parsing_and_state_roundtrip(tmp_path):
                 (10, 1, 4, 1, 3)):
         with pytest.raises(ValueError):
             Resolution.parse(bad)
-    m = build_mesh(r)
-    st = State(law="skalak", C=1.0, Ca=0.0, resolution=r, x=m.X.copy(), converged=True,
-               reason="converged", residual=0.0, volume_error=0.0, iterations=0,
-               linear_iterations=0, wall_time=0.0, version="test")
-    back = State.load(st.save(tmp_path / "t.npz"))
-    assert back.resolution == r and np.array_equal(back.x, st.x)
+    _assert_state_roundtrip(r, tmp_path / "t.npz")
 
 
 def _rounded_cone(X, d, L=4.0, squash=0.3):

@@ -118,6 +118,10 @@ class Resolution:
             return (*base, self.grade, self.layers, self.ratio)
         return base if self.grade == 1.0 else (*base, self.grade)
 
+    def admits(self, res: "Resolution") -> bool:
+        """Is ``res`` this resolution (the interface a tip policy shares)?"""
+        return res == self
+
     def same_elements(self, other: "Resolution") -> bool:
         """Do the two resolutions have the same elements (so that resampling
         between them is exact)?"""
