@@ -4,7 +4,7 @@ VENV    ?= .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
-.PHONY: install demo test test-slow lint bench reach tip-resolution edge-fit data table convergence convergence-ends convergence-tip quadrature figures book clean
+.PHONY: install demo test test-slow lint bench reach tip-resolution edge-fit data table convergence convergence-orders convergence-tip reach-table quadrature figures book clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -56,36 +56,33 @@ bench: $(STAMP)
 
 ## data: the dataset of steady states (all branches of data/sweep.toml, the
 ## synthetic experiment of data/synthetic.toml and the small-deformation states;
-## resumable: finished states are kept), the tables, and the convergence study
+## resumable: finished states are kept), the tables, the convergence table and the
+## quadrature study (each made only if missing: remove them when the dataset changed)
 data: $(STAMP)
 	$(BIN)/capscale sweep data/sweep.toml --out data/states --progress
 	$(BIN)/capscale sweep data/synthetic.toml --out data/synthetic --progress
 	$(BIN)/capscale sweep data/small_deformation.toml --out data/small --progress
 	$(MAKE) table
 	test -f data/convergence.parquet || $(MAKE) convergence
-	test -f data/convergence_ends.parquet || $(MAKE) convergence-ends
+	test -f data/convergence_orders.parquet || $(MAKE) convergence-orders
 	test -f data/quadrature.json || $(MAKE) quadrature
 
-## convergence: resolution study of C = 1 (orders 10, 14, 18) from the dataset's states
+## convergence: every state of the paper's branches in the dataset (C = 0.1, 0.5, 1, 5, NH)
+## re-solved on a finer discretisation (order 12, tip elements of half the size, polar order 30)
+## from the dataset's state; resumable (states already in the table are skipped: remove the
+## table after `make data` changed the dataset)
+CONV_BRANCHES := skalak_C0.1 skalak_C0.5 skalak_C1 skalak_C5 neo-hookean
 convergence: $(STAMP)
-	NUMBA_NUM_THREADS=1 $(BIN)/python studies/convergence_study.py --C 1 --Ca 0.5 1 2 3 \
-	    --resolutions 10,1,8 14,1,8 18,1,8 --from-states data/states/skalak_C1 \
-	    --parquet data/convergence.parquet
+	NUMBA_NUM_THREADS=1 $(BIN)/python studies/convergence_dataset.py --branches $(CONV_BRANCHES) \
+	    --fine auto:12,0.5,30 --jobs 2 --parquet data/convergence.parquet
 
-## convergence-ends: the high-Ca parts of the paper's branches at orders 14 and 18;
-## the order-18 states are reached by continuation in Ca at order 18 (from the coarse state at
-## the first Ca): at the pointed ends the order-14 shape is outside the order-18 Newton basin.
-## Order-18 steps cost 2-12 min each at Ca >= 4.5 (one core); C = 1 at Ca = 5.5 had not
-## converged after 20 min when it was stopped
-ENDS := "skalak 1 3 3.5 4 4.5 5" "skalak 5 3 3.5 4 4.5" "neo-hookean 0 0.35 0.4 0.41" \
-        "skalak 0.1 2 2.5 3"
-convergence-ends: $(STAMP)
-	rm -f data/convergence_ends.parquet
-	for e in $(ENDS); do set -- $$e; law=$$1; C=$$2; shift 2; \
-	    dir=data/states/$$law; [ $$law = skalak ] && dir=data/states/skalak_C$$C; \
-	    NUMBA_NUM_THREADS=1 $(BIN)/python studies/convergence_study.py --law $$law --C $$C \
-	        --Ca $$@ --resolutions 14,1,8 18,1,8 --march --from-states $$dir \
-	        --parquet data/convergence_ends.parquet --append || exit 1; done
+## convergence-orders: the order of convergence on the tip policy: Skalak C = 1 at Ca 0.5, 1, 2
+## at orders 8, 10 (the default), 12 and 14 (same ring rule), each from the previous order's state,
+## solved to max|u| <= 1e-9 G a (at the default 1e-6 the solver's tolerance hides the changes)
+convergence-orders: $(STAMP)
+	NUMBA_NUM_THREADS=1 $(BIN)/python studies/convergence_study.py --C 1 --Ca 0.5 1 2 \
+	    --resolutions auto:8 auto auto:12 auto:14 --from-states data/states/skalak_C1 \
+	    --tol 1e-9 --parquet data/convergence_orders.parquet
 
 ## convergence-tip: the tip-layer policy ('auto': rings chosen from the tip curvature, order 10)
 ## against a finer one (order 12, tip elements of half the size, polar order 30) along the
@@ -103,10 +100,23 @@ convergence-tip: $(STAMP)
 	    NUMBA_NUM_THREADS=1 $(BIN)/python studies/tip_convergence.py --law $$law --C $$C \
 	        --Ca $$@ --resolution $$res --parquet data/convergence_tip.parquet || exit 1; done
 
+## reach-table: the branches C = 0.5, 1 and 5 continued on the tip policy beyond the dataset's grid
+## to Ca = 10 in steps of 0.5 (secant predictor), from the dataset's last state; a failure ends a
+## run with its reason. Two runs at a time, one core each; hours (steps of 5-15 min past Ca = 7)
+REACH_RUNS := "5 6 6.5 7 7.5 8 8.5 9 9.5 10" "1 6 6.5 7 7.5 8 8.5 9 9.5 10" \
+              "0.5 5 5.5 6 6.5 7 7.5 8 8.5 9 9.5 10"
+reach-table: $(STAMP)
+	printf '%s\n' $(REACH_RUNS) | xargs -P 2 -I{} sh -c 'set -- {}; C=$$1; shift; \
+	    NUMBA_NUM_THREADS=1 $(BIN)/python studies/tip_convergence.py --C $$C --Ca $$@ \
+	        --resolution auto --parquet data/reach_C$$C.parquet'
+	$(BIN)/python -c "import glob, pandas as pd; fs = sorted(glob.glob('data/reach_C*.parquet')); \
+	    pd.concat([pd.read_parquet(f) for f in fs]).to_parquet('data/reach.parquet', index=False)"
+	rm -f data/reach_C*.parquet
+
 ## quadrature: accuracy of the single-layer quadrature on the extreme states
 quadrature: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python studies/quadrature_study.py --resolve 40 \
-	    --resolve-states skalak_C5/Ca_5.25000.npz skalak_C0.1/Ca_3.00000.npz \
+	    --resolve-states skalak_C5/Ca_6.00000.npz skalak_C0.1/Ca_2.87500.npz \
 	    --json data/quadrature.json
 
 ## table: measure the committed states into data/steady_states.parquet

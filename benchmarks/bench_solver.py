@@ -27,7 +27,7 @@ import capscale
 from capscale.dataset import data_dir
 from capscale.solver.quadrature import TIER_NAMES
 from capscale.solver.steady import Problem
-from capscale.solver.stokes import plan_single_layer, single_layer_apply, single_layer_matrix
+from capscale.solver.stokes import single_layer_apply, single_layer_matrix
 
 
 def median_time(fn, repeats):
@@ -40,27 +40,28 @@ def median_time(fn, repeats):
 
 
 def start_state(Ca, res):
+    """The dataset's state on ``res`` (a mesh or the tip policy): re-solved
+    from the dataset's own (immediate when it is already on it)."""
     f = data_dir() / "states" / "skalak_C1" / f"Ca_{Ca:.5f}.npz"
-    if f.is_file():
-        st = capscale.load(f)
-        if st.resolution == res:
-            return st
-    return capscale.solve("skalak", 1.0, Ca, resolution=res)
+    return capscale.solve("skalak", 1.0, Ca, resolution=res,
+                          initial=capscale.load(f) if f.is_file() else None)
 
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--resolution", default=None, help="default: the solver's default")
+    ap.add_argument("--resolution", default="auto",
+                    help="a mesh, or the tip policy (default 'auto', the solver's default)")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--branch", action="store_true", help="also time the C=1 branch to Ca=3")
     ap.add_argument("--json", default=None, help="write results to this file")
     a = ap.parse_args()
-    res = capscale.Resolution.parse(a.resolution)
-    out = {"resolution": res.as_tuple(), "numba_threads": os.environ.get("NUMBA_NUM_THREADS")}
+    res = a.resolution
     base, prev = start_state(1.0, res), start_state(0.75, res)
-    prob = Problem.make("skalak", 1.0, 1.0, res)
+    out = {"resolution": res, "mesh": base.resolution.as_tuple(),
+           "numba_threads": os.environ.get("NUMBA_NUM_THREADS")}
+    prob = Problem.make("skalak", 1.0, 1.0, base.resolution, base.quadrature)
     x = base.x
-    plan = plan_single_layer(prob.mesh, x)
+    plan = prob.plan(x)
     single_layer_matrix(prob.mesh, x, plan)  # warm-up / compile
     t_asm = median_time(lambda: single_layer_matrix(prob.mesh, x, plan), a.repeats)
     t_vel = median_time(lambda: prob.velocity(x, plan), a.repeats)
@@ -87,7 +88,7 @@ def main():
                assembly_by_tier_incl_far_field=split)
     steps = []
     for _ in range(a.repeats):
-        st = capscale.solve("skalak", 1.0, 1.25, initial=base, previous=prev)
+        st = capscale.solve("skalak", 1.0, 1.25, resolution=res, initial=base, previous=prev)
         assert st.converged, st.reason
         steps.append(st.wall_time)
     out["continuation_step_s"] = statistics.median(steps)
@@ -101,7 +102,8 @@ def main():
         st, p = st0, None   # the branch continues from the state just solved from the sphere
         branch = [st]
         for Ca in np.arange(0.5, 3.0001, 0.25):
-            st, p = capscale.solve("skalak", 1.0, float(Ca), initial=st, previous=p), st
+            st, p = capscale.solve("skalak", 1.0, float(Ca), resolution=res, initial=st,
+                                   previous=p), st
             branch.append(st)
             if not st.converged:
                 break

@@ -1,5 +1,6 @@
-"""The speed cases of the tip-discretisation issue, on the dataset's fixed
-mesh (14,1,8) and on the tip-layer policy ('auto'), one thread:
+"""The speed cases of the tip-discretisation issue, on the pre-0.2 default
+fixed mesh (14,1,8) and on the tip-layer policy ('auto', the default since
+0.2.0), one thread:
 
     NUMBA_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python benchmarks/bench_tip_policy.py
 
@@ -68,16 +69,16 @@ def main():
     c5 = capscale.load(STATES / "skalak_C5" / "Ca_4.75000.npz")
     for res in a.resolutions:
         r = out.setdefault(res, {})
-        base = c1 if res == "14,1,8" else capscale.solve("skalak", 1.0, 1.0, resolution=res,
-                                                         initial=c1)
+        # the starting states on this resolution (untimed; immediate where the
+        # dataset's state is already on it)
+        base = capscale.solve("skalak", 1.0, 1.0, resolution=res, initial=c1)
         if "step" in a.cases:
             r["step"] = timed(a.repeats, "skalak", 1.0, 1.25, resolution=res, initial=base)
             r["step"].update(pair_rate(base))
         if "sphere" in a.cases:
             r["sphere"] = timed(1, "skalak", 1.0, 1.0, resolution=res)
         if "end" in a.cases:
-            start = c5 if res == "14,1,8" else capscale.solve("skalak", 5.0, 4.75,
-                                                              resolution=res, initial=c5)
+            start = capscale.solve("skalak", 5.0, 4.75, resolution=res, initial=c5)
             r["end"] = timed(1, "skalak", 5.0, 5.0, resolution=res, initial=start)
             r["end"].update(pair_rate(start))
         print(res, json.dumps(r), flush=True)

@@ -36,11 +36,15 @@ def main():
                          "(from that resolution's previous Ca) instead of from the coarser "
                          "state at the same Ca: needed where the coarse shape is outside the "
                          "fine discretisation's Newton basin (the pointed branch ends)")
+    ap.add_argument("--tol", type=float, default=None,
+                    help="the solves' tolerance max|u|/(G a) (default: the solver's, 1e-6); "
+                         "an order study needs it far below the changes it measures")
     ap.add_argument("--append", action="store_true",
                     help="merge into an existing --parquet file instead of replacing it")
     a = ap.parse_args()
     print("Ca resolution seconds residual multiplier " + " ".join(KEYS))
     rows = []
+    tol = {} if a.tol is None else dict(tol=a.tol)
     branch = None
     fine = {}   # resolution -> its last converged state (--march)
     for Ca in a.Ca:
@@ -50,16 +54,16 @@ def main():
             f = Path(a.from_states) / f"Ca_{Ca:.5f}.npz"
             seed = capscale.load(f) if f.is_file() else None
         if seed is not None:
-            st = capscale.solve(a.law, a.C, Ca, resolution=a.resolutions[0], initial=seed)
+            st = capscale.solve(a.law, a.C, Ca, resolution=a.resolutions[0], initial=seed, **tol)
         else:
             branch = capscale.solve(a.law, a.C, Ca, resolution=a.resolutions[0],
-                                    initial=branch)
+                                    initial=branch, **tol)
             st = branch
         for i, res in enumerate(a.resolutions):
             if i:
                 t = time.perf_counter()
                 start = fine.get(res) if a.march and res in fine else st
-                st = capscale.solve(a.law, a.C, Ca, resolution=res, initial=start)
+                st = capscale.solve(a.law, a.C, Ca, resolution=res, initial=start, **tol)
                 if st.converged:
                     fine[res] = st
             if not st.converged:

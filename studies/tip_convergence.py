@@ -15,7 +15,9 @@ resolutions can go in parallel to separate files.
 ``--resolution`` is a fixed mesh or a tip policy (``auto``, ``auto:12,0.5,30``:
 order 12, tip elements of half the size, polar order 30); the rows record the
 concrete mesh of every state (order, layers, ring_ratio) and the policy label
-(resolution).  ``make convergence-tip`` runs it for data/convergence_tip.parquet.
+(resolution).  A failed solve ends the run with a row of converged = False and
+its reason.  ``make convergence-tip`` runs it for data/convergence_tip.parquet,
+``make reach`` for data/reach.parquet.
 """
 import argparse
 import time
@@ -54,6 +56,10 @@ def main():
         sec = time.perf_counter() - t
         if not st.converged:
             print(f"{Ca:g} {a.resolution} FAILED after {sec:.0f} s: {st.reason}", flush=True)
+            rows.append(dict(law=st.law, C=st.C, Ca=Ca, converged=False, reason=st.reason,
+                             residual=st.residual, resolution=a.resolution, seconds=sec,
+                             newton=st.iterations, gmres=st.linear_iterations))
+            write(rows, a.parquet, append=True)
             break
         m = measure(st)
         row = m.to_row()

@@ -124,7 +124,7 @@ def _cmd_measure(args) -> int:
 
 def _cmd_demo(args) -> int:
     print("capscale demo: Skalak C = 1 capsule, Ca = 0.5, resolution "
-          f"{args.resolution} (order[,nsub[,tip[,grade[,layers,ratio]]]])")
+          f"{args.resolution} ('auto' or order[,nsub[,tip[,grade[,layers,ratio]]]])")
     argv = ["solve", "--law", "skalak", "--C", "1", "--Ca", "0.5",
             "--resolution", str(args.resolution)] + (["--out", args.out] if args.out else [])
     return _cmd_solve(build_parser().parse_args(argv))
@@ -216,8 +216,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--Ca", type=_number("Ca", 0.0), required=True,
                    help="capillary number mu G a / Gs")
     s.add_argument("--resolution", default=None,
-                   help="polynomial order, or 'order,nsub[,tip[,grade[,layers,ratio]]]' "
-                        "(default 14,1,8; tip layers e.g. 10,1,4,1,4,0.2)")
+                   help="'auto' (the default: tip layers chosen from the tip curvature; "
+                        "'auto:order[,resolve[,q]]' tunes it), or a fixed mesh: polynomial "
+                        "order, or 'order,nsub[,tip[,grade[,layers,ratio]]]' "
+                        "(e.g. 14,1,8; tip layers 10,1,4,1,4,0.2)")
     s.add_argument("--from", dest="from_state", default=None,
                    help="start from this state file (continuation)")
     s.add_argument("--tol", type=_positive_float("tol"), default=1e-6,
@@ -241,8 +243,8 @@ def build_parser() -> argparse.ArgumentParser:
     m.set_defaults(func=_cmd_measure)
 
     d = sub.add_parser("demo", help="solve a small default case and print it")
-    d.add_argument("--resolution", default="8",
-                   help="resolution of the demo (default 8: small and fast, not converged)")
+    d.add_argument("--resolution", default="auto",
+                   help="resolution of the demo (default auto, the solver's default)")
     d.add_argument("--out", default=None, help="write the state (npz)")
     d.set_defaults(func=_cmd_demo)
 

@@ -219,52 +219,46 @@ def figure6(table):
 
 def figure7(table, data=None):
     """Fig. 7: edge curvatures (a) C_xy and (b) C_xz at the tip against Lc
-    (NH omitted in (b), as in the paper).  Where the convergence tables
-    measured it, each point carries its discretisation error |order 14 -
-    order 18| as an error bar; errors above 1 % are ringed.  Where the tip
-    layers have resolved a branch (data/convergence_tip.parquet, policy
-    'auto'), its converged curvatures are drawn as stars: the dataset's
-    14,1,8 mesh misses the sharpest tips by up to a factor 3."""
+    (NH omitted in (b), as in the paper).  Each point carries its measured
+    discretisation error (data/convergence.parquet: the dataset's state
+    against a finer one, |dataset - fine|) as an error bar; errors above 1 %
+    are ringed.  Points of the tip-layer runs beyond the dataset's grid
+    (data/convergence_tip.parquet, policy 'auto') are drawn as stars."""
     import pandas as pd
 
-    from .analysis.convergence import load_order_changes
+    from .analysis.convergence import load_changes
     from .dataset import data_dir
 
-    errs = load_order_changes(("C_xy", "C_xz"), data)
+    errs = load_changes(("C_xy", "C_xz"), data)
     tipf = data_dir(data) / "convergence_tip.parquet"
     tip = pd.read_parquet(tipf) if tipf.is_file() else pd.DataFrame()
     fig, axs = plt.subplots(1, 2, figsize=(12, 4.6))
     _plot_branches(axs[0], table, "Lc", "C_xy")
     _plot_branches(axs[1], table, "Lc", "C_xz", SKALAK, legend=False)
-    ringed = False
+    ringed = starred = False
     for ax, q in zip(axs, ("C_xy", "C_xz"), strict=True):
-        if errs.empty:
-            break
         for law, C in (PAPER_BRANCHES if q == "C_xy" else SKALAK):
             r = select_branch(table, law, C)
-            e = errs[(errs["law"] == law) & np.isclose(errs["C"], C)]
-            m = r.merge(e, on="Ca", suffixes=("", "_e"))
-            if m.empty:
-                continue
             col = STYLE[(law, C)]["color"]
-            ax.errorbar(m["Lc"], m[q], yerr=m[f"{q}_err"], fmt="none", ecolor=col,
-                        elinewidth=1.2, capsize=3, zorder=4)
-            bad = m[m[f"{q}_rel"] > 0.01]
-            if len(bad):
-                ringed = True
-                ax.plot(bad["Lc"], bad[q], "o", ms=10, mfc="none", mec="tab:red", mew=1.2,
-                        zorder=5)
-    starred = False
-    for ax, q in zip(axs, ("C_xy", "C_xz"), strict=True):
-        if tip.empty:
-            break
-        for law, C in (PAPER_BRANCHES if q == "C_xy" else SKALAK):
-            r = tip[(tip["resolution"] == "auto") & (tip["law"] == law)
-                    & np.isclose(tip["C"], C)].sort_values("Ca")
-            if len(r):
+            if not errs.empty:
+                e = errs[(errs["law"] == law) & np.isclose(errs["C"], C)]
+                m = r.merge(e, on="Ca", suffixes=("", "_e"))
+                if len(m):
+                    ax.errorbar(m["Lc"], m[q], yerr=m[f"{q}_err"], fmt="none", ecolor=col,
+                                elinewidth=1.2, capsize=3, zorder=4)
+                    bad = m[m[f"{q}_rel"] > 0.01]
+                    if len(bad):
+                        ringed = True
+                        ax.plot(bad["Lc"], bad[q], "o", ms=10, mfc="none", mec="tab:red",
+                                mew=1.2, zorder=5)
+            if tip.empty or r.empty:
+                continue
+            beyond = tip[(tip["resolution"] == "auto") & (tip["law"] == law)
+                         & np.isclose(tip["C"], C) & (tip["Ca"] > r["Ca"].max() + 1e-9)]
+            if len(beyond):
                 starred = True
-                ax.plot(r["Lc"], r[q], "*", ms=9, color=STYLE[(law, C)]["color"], mec="k",
-                        mew=0.5, zorder=6)
+                ax.plot(beyond["Lc"], beyond[q], "*", ms=9, color=col, mec="k", mew=0.5,
+                        zorder=6)
     for ax, t, q in zip(axs, "ab", (r"$\mathcal{C}_{xy}$", r"$\mathcal{C}_{xz}$"),
                         strict=True):
         ax.set_yscale("log")
@@ -274,18 +268,19 @@ def figure7(table, data=None):
         ax.set_title(f"({t})")
     handles, labels = axs[0].get_legend_handles_labels()
     from matplotlib.lines import Line2D
-    handles.append(Line2D([], [], color="0.3", marker="|", ls="", ms=10))
-    labels.append("error bar: |order 14 − order 18|")
+    if not errs.empty:
+        handles.append(Line2D([], [], color="0.3", marker="|", ls="", ms=10))
+        labels.append("error bar: |dataset − finer|")
     if ringed:
         handles.append(Line2D([], [], marker="o", ms=10, mfc="none", mec="tab:red", ls=""))
         labels.append("error > 1 %")
     if starred:
         handles.append(Line2D([], [], marker="*", ms=9, color="0.5", mec="k", mew=0.5, ls=""))
-        labels.append("tip layers (resolved)")
+        labels.append("beyond the grid (tip-layer run)")
     fig.legend(handles, labels, loc="lower center", ncol=len(labels), frameon=False,
                fontsize=8.5, bbox_to_anchor=(0.5, -0.02))
-    fig.suptitle("Fig. 7: edge curvatures at the tip (error bars: data/convergence*.parquet"
-                 + ("; stars: tip layers, data/convergence_tip.parquet)" if starred else ")"))
+    fig.suptitle("Fig. 7: edge curvatures at the tip (error bars: data/convergence.parquet"
+                 + ("; stars: data/convergence_tip.parquet)" if starred else ")"))
     fig.tight_layout(rect=(0, 0.06, 1, 0.95))
     return fig
 

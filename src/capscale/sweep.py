@@ -2,8 +2,8 @@
 
 A sweep is described by a TOML file (``data/sweep.toml``)::
 
-    resolution = "14,1,8"           # or "auto" ("auto:<order>"): tip layers chosen
-                                    # from the tip curvature, state by state
+    resolution = "auto"             # the default: tip layers chosen from the tip
+                                    # curvature, state by state; or a fixed mesh "14,1,8"
     [[branch]]
     law = "skalak"
     C = 0.5
@@ -43,7 +43,7 @@ import numpy as np
 
 from . import __version__
 from ._names import closest_name
-from .solver.adaptive import TipPolicy, is_policy
+from .solver.adaptive import DEFAULT_RESOLUTION, TipPolicy, is_policy
 from .solver.geometry import Resolution
 from .solver.laws import check_law, exact_label, get_law, same_branch
 from .solver.newton import SolverOptions
@@ -66,7 +66,7 @@ class Branch:
     law: str
     C: float
     Ca: tuple
-    resolution: Resolution | TipPolicy = Resolution()   # a fixed mesh, or the tip policy
+    resolution: Resolution | TipPolicy = TipPolicy()   # a fixed mesh, or the tip policy
     options: dict = field(default_factory=dict, hash=False, compare=False)
     start: float | None = None  # Ca of the first solve from the sphere (default: the lowest)
     seed: str | None = None     # start from this branch's state at `start` (continuation in C)
@@ -142,7 +142,10 @@ def _check_keys(d, allowed, where: str) -> None:
 
 
 def _parse_resolution(value):
-    """A fixed resolution, or the tip policy for "auto" / "auto:<order>"."""
+    """A fixed resolution, or the tip policy for "auto" / "auto:<order>"
+    (also the default, when the file gives none)."""
+    if value is None:
+        value = DEFAULT_RESOLUTION
     return TipPolicy.parse(value) if is_policy(value) else Resolution.parse(value)
 
 

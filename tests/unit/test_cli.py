@@ -29,6 +29,13 @@ def test_solve_with_the_tip_policy(tmp_path, capsys):
     assert st.resolution.order == 6 and st.resolution.tip == 4.0 and st.converged
 
 
+def test_demo_solves_and_prints(tmp_path, capsys):
+    out = tmp_path / "demo.npz"
+    assert main(["demo", "--resolution", "6", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "capscale demo" in text and "converged" in text and out.exists()
+
+
 @pytest.mark.parametrize("argv", [
     ["solve", "--C", "-2", "--Ca", "1", "--resolution", "6"],
     ["solve", "--Ca", "1", "--resolution", "auto:x"],

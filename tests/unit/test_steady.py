@@ -72,7 +72,7 @@ def test_zero_ca_is_the_sphere():
 def test_quadrature_override_is_used_and_recorded(state_c1, tmp_path):
     """A finer single-layer rule moves the steady state by no more than the
     default rule's quadrature error, and is stored with the state."""
-    fine = capscale.solve("skalak", 1.0, 0.5, initial=state_c1,
+    fine = capscale.solve("skalak", 1.0, 0.5, resolution=state_c1.resolution, initial=state_c1,
                           quadrature=dict(q=24, q_up=24))
     assert fine.converged and fine.quadrature == dict(q=24, q_up=24)
     assert 0 < np.abs(fine.x - state_c1.x).max() < 1e-4

@@ -1,57 +1,95 @@
-"""The committed resolution-convergence tables bear out the bounds that README
-("Known limits") and book/limits.md quote: orders 14 (the default) against
-18, relative change of each measurement.
+"""The committed convergence table bears out the bounds that README ("Known
+limits") and book/validation.md quote: every state of the paper's branches in
+the dataset (default tip policy) against a finer discretisation (order 12, tip
+elements of half the size, polar order 30), relative change of each
+measurement.
 
-data/convergence.parquet (make convergence) and data/convergence_ends.parquet
-(make convergence-ends) are made by studies/convergence_study.py.
+data/convergence.parquet is made by ``make convergence``
+(studies/convergence_dataset.py) from the committed dataset.
 """
+import numpy as np
 import pandas as pd
 import pytest
 
-from capscale.analysis.convergence import order_changes, select
-from capscale.dataset import data_dir
+from capscale.analysis.convergence import COARSE, resolution_changes, select
+from capscale.dataset import data_dir, load_table
 
 SMOOTH = ("Lc", "Sc", "Wc", "area_ratio")
-TENSIONS = ("tau_L_y", "tau_W_y", "tau_L_z", "tau_max")
 CURVATURES = ("C_xy", "C_xz")
+TENSIONS = ("tau_L_y", "tau_W_y", "tau_L_z", "tau_max")
+PAPER = [("skalak", 0.1), ("skalak", 0.5), ("skalak", 1.0), ("skalak", 5.0),
+         ("neo-hookean", 0.0)]
 
-# (table, law, C, Ca range, columns, bound) as quoted in README / book/limits.md
+ALL = (0.0, np.inf)
+# (law, C, Ca range, columns, bound) as quoted in README ("Known limits") and
+# book/validation.md: the largest relative change over the states in range
 BOUNDS = [
-    ("convergence", "skalak", 1.0, (0.5, 3.0), SMOOTH, 1.1e-6),
-    ("convergence", "skalak", 1.0, (0.5, 3.0), TENSIONS, 9e-6),
-    ("convergence", "skalak", 1.0, (0.5, 2.0), ("C_xy",), 5e-3),
-    ("convergence", "skalak", 1.0, (3.0, 3.0), ("C_xy",), 7e-2),
-    ("convergence_ends", "skalak", 1.0, (3.0, 5.0), SMOOTH + TENSIONS, 5e-4),
-    ("convergence_ends", "skalak", 5.0, (3.0, 4.5), SMOOTH + TENSIONS, 5e-4),
-    ("convergence_ends", "neo-hookean", 0.0, (0.35, 0.41), SMOOTH, 3.5e-4),
-    ("convergence_ends", "skalak", 0.1, (2.0, 3.0), SMOOTH, 3.5e-4),
-    ("convergence_ends", "neo-hookean", 0.0, (0.35, 0.41), TENSIONS, 2.5e-3),
-    ("convergence_ends", "skalak", 0.1, (2.0, 3.0), TENSIONS, 2.6e-3),
-    # the edge curvatures are not converged at the pointed ends: up to 76 %
-    ("convergence_ends", "skalak", 1.0, (3.0, 5.0), CURVATURES, 0.76),
-    ("convergence_ends", "skalak", 5.0, (3.0, 4.5), CURVATURES, 0.76),
-    ("convergence_ends", "skalak", 0.1, (2.0, 3.0), CURVATURES, 0.76),
+    ("skalak", 0.5, ALL, SMOOTH, 2.2e-5), ("skalak", 0.5, (0, 4.25), SMOOTH, 1e-5),
+    ("skalak", 0.5, ALL, CURVATURES, 3.1e-3), ("skalak", 0.5, ALL, TENSIONS, 2.4e-4),
+    ("skalak", 1.0, ALL, SMOOTH, 7.1e-5), ("skalak", 1.0, (0, 4.25), SMOOTH, 1e-5),
+    ("skalak", 1.0, ALL, CURVATURES, 6.5e-3), ("skalak", 1.0, ALL, TENSIONS, 1.2e-4),
+    ("skalak", 5.0, ALL, SMOOTH, 5.9e-5), ("skalak", 5.0, (0, 4.25), SMOOTH, 1e-5),
+    ("skalak", 5.0, ALL, CURVATURES, 1.5e-2), ("skalak", 5.0, (0, 5.5), CURVATURES, 1e-2),
+    ("skalak", 5.0, ALL, TENSIONS, 2.4e-4),
+    ("skalak", 0.1, ALL, SMOOTH, 3.2e-4), ("skalak", 0.1, ALL, ("Lc", "Wc", "area_ratio"), 9.5e-5),
+    ("skalak", 0.1, ALL, CURVATURES, 1.7e-3), ("skalak", 0.1, ALL, TENSIONS, 9.2e-3),
+    ("skalak", 0.1, ALL, ("tau_L_y", "tau_L_z", "tau_max"), 3.8e-3),
+    ("neo-hookean", 0.0, ALL, SMOOTH, 7.6e-5), ("neo-hookean", 0.0, ALL, CURVATURES, 8.1e-4),
+    ("neo-hookean", 0.0, ALL, TENSIONS, 1.6e-3),
 ]
 
 
-def relative_changes(name, law, C, ca_range, columns):
-    t = pd.read_parquet(data_dir() / f"{name}.parquet")
-    d = select(order_changes(t, columns, strict=True), law, C, ca_range)
-    return d.rename(columns={f"{k}_rel": k for k in columns})[["Ca", *columns]]
+@pytest.fixture(scope="module")
+def table():
+    return pd.read_parquet(data_dir() / "convergence.parquet")
 
 
-@pytest.mark.parametrize("name,law,C,ca_range,columns,bound", BOUNDS,
-                         ids=[f"{b[0]}-{b[1]}-C{b[2]:g}-Ca{b[3][0]:g}-{b[3][1]:g}-"
-                              f"{b[4][0]}..-{b[5]:g}" for b in BOUNDS])
-def test_quoted_convergence_bounds_hold(name, law, C, ca_range, columns, bound):
-    d = relative_changes(name, law, C, ca_range, columns)
-    assert len(d), f"no rows of {law} C={C} in {ca_range} in {name}"
-    print(d.to_string(index=False, float_format=lambda v: f"{v:.2e}"))
-    worst = d[list(columns)].max().max()
+@pytest.fixture(scope="module")
+def changes(table):
+    return resolution_changes(table, SMOOTH + CURVATURES + TENSIONS, strict=True)
+
+
+@pytest.mark.parametrize("law,C,ca_range,columns,bound", BOUNDS,
+                         ids=[f"{b[0]}-C{b[1]:g}-Ca{b[2][1]:g}-{b[3][0]}..-{b[4]:g}"
+                              for b in BOUNDS])
+def test_quoted_bounds_hold(changes, law, C, ca_range, columns, bound):
+    d = select(changes, law, C, ca_range)
+    assert len(d), f"no rows of {law} C={C}"
+    rel = d[[f"{k}_rel" for k in columns]]
+    print(pd.concat([d[["Ca"]], rel], axis=1).to_string(index=False,
+                                                         float_format=lambda v: f"{v:.2e}"))
+    worst = rel.max().max()
     assert worst <= bound, f"largest relative change {worst:.2e} > quoted {bound:g}"
 
 
-def test_every_end_table_row_is_converged():
-    t = pd.read_parquet(data_dir() / "convergence_ends.parquet")
-    assert (t.residual <= 1e-6).all()
-    assert set(t.order) == {14, 18}
+def test_the_table_covers_every_state_of_the_paper_branches(table):
+    ds = load_table()
+    for law, C in PAPER:
+        have = np.sort(select(table[table.resolution == COARSE], law, C)["Ca"].to_numpy())
+        want = np.sort(ds[(ds.law == law) & np.isclose(ds.C, C)]["Ca"].to_numpy())
+        np.testing.assert_allclose(have, want, err_msg=f"{law} C={C}")
+
+
+def test_every_row_is_converged_and_finer(table):
+    assert table.converged.all()
+    assert (table.residual <= 1e-6).all()
+    fine = table[table.resolution != COARSE].set_index(["law", "C", "Ca"])
+    coarse = table[table.resolution == COARSE].set_index(["law", "C", "Ca"]).loc[fine.index]
+    assert (fine.order > coarse.order).all()
+    assert (fine.layers >= coarse.layers).all()
+
+
+def test_a_fine_row_is_the_solvers(table):
+    """The cheapest fine row (C = 0.5, Ca = 0.25) solved again from the
+    dataset's state, as the study solves it, agrees with its row."""
+    import capscale
+    from capscale.analysis.measure import measure
+
+    fine = table[(table.resolution != COARSE) & (table.law == "skalak")
+                 & np.isclose(table.C, 0.5)].sort_values("Ca").iloc[0]
+    st = capscale.load(data_dir() / "states" / "skalak_C0.5" / f"Ca_{fine.Ca:.5f}.npz")
+    m = measure(capscale.solve("skalak", 0.5, float(fine.Ca), resolution=fine.resolution,
+                               initial=st))
+    assert m.layers == fine.layers and m.order == fine.order
+    for k in ("Lc", "Sc", "Wc", "area_ratio", "tau_max"):
+        assert abs(getattr(m, k) / fine[k] - 1) < 1e-7, k

@@ -76,30 +76,31 @@ def test_tension_ratio_like_paper(T):
 
 
 def test_data_are_the_solvers_same_resolution(T):
-    # a cheap low-Ca row, re-solved at its stored resolution by continuation
-    # from the branch's previous state
+    # a cheap low-Ca row, re-solved as the sweep solved it (tip policy, by
+    # continuation from the branch's previous state)
     branch = select_branch(T, "skalak", 1.0)
     row = branch.iloc[1]
     prev = state_of(T, "skalak", 1.0, branch.Ca.iloc[0])
-    st = capscale.solve("skalak", 1.0, float(row.Ca), resolution=prev.resolution, initial=prev)
+    st = capscale.solve("skalak", 1.0, float(row.Ca), resolution="auto", initial=prev)
     assert st.converged, st.reason
+    assert (st.resolution.order, st.resolution.layers) == (row.order, row.layers)
     m = measure(st)
     for k in ("Lc", "Sc", "Wc", "area_ratio", "tau_L_y", "tau_max"):
         assert abs(getattr(m, k) / row[k] - 1) < 1e-5, k
 
 
-def test_data_are_the_solvers_coarser_resolution(T):
-    # another row re-solved at a coarser resolution (order 10) from the
-    # resampled dataset state: the extents agree to the discretisation error
-    # of order 10 (convergence study: < 1e-4 at Ca <= 1)
+def test_data_are_the_solvers_other_discretisation(T):
+    # another row re-solved on the pre-0.2 default mesh (order 14, one element
+    # per quarter face, no tip layers) from the resampled dataset state: the
+    # extents agree to the discretisation error (< 1e-4 at Ca <= 1)
     r = select_branch(T, "skalak", 0.5)
     row = r[r.Ca <= 1.0].iloc[-1]
     st0 = state_of(T, "skalak", 0.5, float(row.Ca))
-    st = capscale.solve("skalak", 0.5, float(row.Ca), resolution="10,1,8", initial=st0)
+    st = capscale.solve("skalak", 0.5, float(row.Ca), resolution="14,1,8", initial=st0)
     assert st.converged, st.reason
     m = measure(st)
     for k in ("Lc", "Sc", "Wc", "area_ratio"):
-        assert abs(getattr(m, k) / row[k] - 1) < 1e-3, k
+        assert abs(getattr(m, k) / row[k] - 1) < 1e-4, k
 
 
 def test_make_figures_writes_every_figure(tmp_path):

@@ -68,28 +68,39 @@ def test_every_state_is_converged_and_its_tip_resolved():
     assert grew
 
 
-def test_dataset_mesh_underestimates_the_sharpest_tips():
-    """The 14,1,8 mesh of the dataset: its C_xy at C = 5 falls short of the
-    resolved one by more than a third at Ca >= 4.5 (the downturn of fig. 7
-    is this artefact); the lengths agree to 1e-4."""
+def test_dataset_agrees_with_the_independent_tip_runs():
+    """The dataset (tip policy since 0.2.0, continued from the sphere in steps
+    of 0.25) and the tip table's 'auto' runs (continued from Ca = 3 in steps
+    of 0.5, started from the pre-0.2 dataset) reach the same states by
+    different paths: they agree to within the discretisation error the
+    convergence table measures (1e-5 lengths, 1 % curvatures), and on their
+    common states the rings are the same or one apart."""
     t = table()
-    b = t[(t.resolution == BASE) & np.isclose(t.C, 5.0)].set_index("Ca")
     d = load_table()
-    d = d[(d.law == "skalak") & np.isclose(d.C, 5.0)].set_index("Ca")
-    common = [c for c in b.index if c in d.index and c >= 4.5]
-    assert common
-    assert (d.loc[common, "C_xy"] / b.loc[common, "C_xy"] < 2 / 3).all()
-    assert ((d.loc[common, "Lc"] / b.loc[common, "Lc"] - 1).abs() < 1e-4).all()
+    n = 0
+    for C in (5.0, 1.0):
+        b = t[(t.resolution == BASE) & np.isclose(t.C, C)].set_index("Ca")
+        r = d[(d.law == "skalak") & np.isclose(d.C, C)].set_index("Ca")
+        common = [c for c in b.index if c in r.index]
+        n += len(common)
+        rel = (r.loc[common, list(SMOOTH + CURVATURES)]
+               / b.loc[common, list(SMOOTH + CURVATURES)] - 1).abs()
+        print(C, rel.max().to_dict())
+        assert (rel[list(SMOOTH)] < 1e-5).all().all()
+        assert (rel[list(CURVATURES)] < 1e-2).all().all()
+        assert ((r.loc[common, "layers"] - b.loc[common, "layers"]).abs() <= 1).all()
+    assert n >= 8
 
 
 def test_recomputed_row_matches_the_table():
-    """The first state of the C = 5 run (Ca = 3 from the dataset's state)
-    solved again agrees with its row."""
+    """The first state of the C = 5 run (Ca = 3), solved again by one
+    continuation step from the dataset's state at Ca = 2.75 (another path to
+    the same state), agrees with its row to the solver's tolerance."""
     import capscale
     from capscale.analysis.measure import measure
 
     row = table().query("resolution == @BASE and C == 5.0 and Ca == 3.0").iloc[0]
-    seed = capscale.load(data_dir() / "states" / "skalak_C5" / "Ca_3.00000.npz")
+    seed = capscale.load(data_dir() / "states" / "skalak_C5" / "Ca_2.75000.npz")
     m = measure(capscale.solve("skalak", 5.0, 3.0, resolution=BASE, initial=seed))
     assert m.layers == row.layers
-    assert abs(m.Lc / row.Lc - 1) < 1e-7 and abs(m.C_xy / row.C_xy - 1) < 1e-4
+    assert abs(m.Lc / row.Lc - 1) < 1e-6 and abs(m.C_xy / row.C_xy - 1) < 1e-3

@@ -1,29 +1,43 @@
-"""Resolution changes from the committed convergence tables.
+"""Discretisation errors from the committed convergence table.
 
-``make convergence`` and ``make convergence-ends`` store the same states at
-orders 14 (the default) and 18; the change of a measurement between the two
-is its measured discretisation error at the default resolution.
+``make convergence`` (studies/convergence_dataset.py) stores every state of
+the dataset's paper branches twice: as the dataset has it (resolution label
+"dataset", the default tip policy) and re-solved on a finer discretisation
+(order 12, tip elements of half the size, polar order 30).  The change of a
+measurement between the two is its measured discretisation error in the
+dataset.
 """
 from __future__ import annotations
 
 import numpy as np
 
-TABLES = ("convergence", "convergence_ends")
+TABLE = "convergence"
+COARSE = "dataset"
 
 
-def order_changes(table, quantities, coarse: int = 14, fine: int = 18, strict: bool = False):
+def resolution_changes(table, quantities, coarse: str = COARSE, fine: str | None = None,
+                       strict: bool = False):
     """One row per (law, C, Ca) with columns ``<q>_err`` = |q(coarse) - q(fine)|
-    and ``<q>_rel`` = that over |q(fine)|.  A state lacking one of the two
-    orders is left out, or with ``strict`` is an error."""
+    and ``<q>_rel`` = that over |q(fine)|, rows told apart by their
+    ``resolution`` label (``fine``: the one other label of the table).  A
+    state lacking one of the two, or whose fine solve failed, is left out, or
+    with ``strict`` is an error."""
     import pandas as pd
 
+    labels = sorted(set(table["resolution"]) - {coarse})
+    if fine is None:
+        if len(labels) != 1:
+            raise ValueError(f"the table has resolutions {labels} besides {coarse!r}: "
+                             "say which is the fine one")
+        fine = labels[0]
     rows = []
     for (law, C, Ca), g in table.groupby(["law", "C", "Ca"]):
-        a, b = g[g["order"] == coarse], g[g["order"] == fine]
-        if len(a) != 1 or len(b) != 1:
+        a, b = g[g["resolution"] == coarse], g[g["resolution"] == fine]
+        ok = len(a) == 1 and len(b) == 1 and bool(b["converged"].iloc[0])
+        if not ok:
             if strict:
-                raise ValueError(f"{law} C={C} Ca={Ca}: not exactly one state at orders "
-                                 f"{coarse} and {fine}")
+                raise ValueError(f"{law} C={C} Ca={Ca}: not one converged state each at "
+                                 f"{coarse!r} and {fine!r}")
             continue
         row = dict(law=law, C=C, Ca=Ca)
         for q in quantities:
@@ -33,19 +47,16 @@ def order_changes(table, quantities, coarse: int = 14, fine: int = 18, strict: b
     return pd.DataFrame(rows)
 
 
-def load_order_changes(quantities, data=None):
-    """``order_changes`` of every committed convergence table (empty when
-    there are none), the first table's row kept where both have a state."""
+def load_changes(quantities, data=None, strict: bool = False):
+    """``resolution_changes`` of the committed table (empty when there is none)."""
     import pandas as pd
 
     from ..dataset import data_dir
 
-    parts = [order_changes(pd.read_parquet(f), quantities)
-             for f in (data_dir(data) / f"{n}.parquet" for n in TABLES) if f.is_file()]
-    parts = [p for p in parts if len(p)]
-    if not parts:
+    f = data_dir(data) / f"{TABLE}.parquet"
+    if not f.is_file():
         return pd.DataFrame()
-    return pd.concat(parts, ignore_index=True).drop_duplicates(["law", "C", "Ca"])
+    return resolution_changes(pd.read_parquet(f), quantities, strict=strict)
 
 
 def select(changes, law, C, ca_range=(-np.inf, np.inf)):

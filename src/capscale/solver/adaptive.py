@@ -28,6 +28,8 @@ import numpy as np
 
 from .geometry import OctantMesh, Resolution
 
+# the discretisation of solve(), the CLI and sweeps unless told otherwise (since 0.2.0)
+DEFAULT_RESOLUTION = "auto"
 
 @dataclass(frozen=True)
 class TipPolicy:

@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 from .. import __version__
-from .adaptive import TipPolicy, is_policy, solve_adaptive
+from .adaptive import DEFAULT_RESOLUTION, TipPolicy, is_policy, solve_adaptive
 from .continuation import march
 from .geometry import Resolution
 from .interpolation import resample
@@ -22,7 +22,7 @@ from .problem import V0, Problem, velocity
 from .state import State
 from .surface import area_volume
 
-__all__ = ["Problem", "SolverOptions", "resample", "solve", "velocity"]
+__all__ = ["DEFAULT_RESOLUTION", "Problem", "SolverOptions", "resample", "solve", "velocity"]
 
 
 def _as_state(s, name):
@@ -60,10 +60,16 @@ def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,
     state.  A failed solve is returned with ``converged=False`` and a
     ``reason``.
 
-    ``resolution`` may also be a tip policy (``"auto"``, ``"auto:order"`` or
-    a :class:`~capscale.solver.adaptive.TipPolicy`): the number of tip layers
-    is then chosen from the tip curvature (solver/adaptive.py).
+    ``resolution`` is a fixed mesh (a :class:`Resolution` or its string,
+    e.g. ``"14,1,8"``) or a tip policy (``"auto"``, ``"auto:order"`` or a
+    :class:`~capscale.solver.adaptive.TipPolicy`), which chooses the number of
+    tip layers from the tip curvature (solver/adaptive.py).  The default,
+    ``None``, is the tip policy ``"auto"`` (DEFAULT_RESOLUTION).
     """
+    if resolution is None:
+        resolution = DEFAULT_RESOLUTION
+    initial = _as_state(initial, "initial")
+    previous = _as_state(previous, "previous")
     if is_policy(resolution):
         return solve_adaptive(solve, law, C, Ca, TipPolicy.parse(resolution), initial=initial,
                               previous=previous, options=options, verbose=verbose,
@@ -72,8 +78,7 @@ def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,
     opt = SolverOptions.from_mapping(option_overrides, base=options)
     initial = _as_state(initial, "initial")
     previous = _as_state(previous, "previous")
-    res = Resolution.parse(resolution if resolution is not None else
-                           (initial.resolution if initial is not None else None))
+    res = Resolution.parse(resolution)
     prob = Problem.make(law, C, Ca, res, quadrature)
     if initial is not None and not initial.converged:
         raise ValueError("initial state did not converge: " + initial.reason)

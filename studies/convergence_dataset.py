@@ -1,0 +1,96 @@
+"""Discretisation error of every state of the dataset's branches: each state
+is re-solved on a finer discretisation, refined both in polynomial order and
+in tip grading, from the dataset's own state at the same Ca, and both are
+measured.
+
+    NUMBA_NUM_THREADS=1 python studies/convergence_dataset.py \\
+        --branches skalak_C0.1 skalak_C0.5 skalak_C1 skalak_C5 neo-hookean \\
+        --fine auto:12,0.5,30 --jobs 2 --parquet data/convergence.parquet
+
+One row per (state, resolution): the dataset's state as it is (resolution
+label "dataset", its concrete mesh in order/layers/ring_ratio) and the fine one
+(resolution label = --fine), with seconds, Newton and GMRES counts of the fine
+solve.  The states are independent tasks, run by --jobs processes, the most
+expensive (highest Ca) first; the table is rewritten after every state, so an
+interrupted run keeps its rows, and a rerun skips the states already in it.
+``make convergence`` runs it for data/convergence.parquet;
+capscale.analysis.convergence compares the two rows of each state.
+"""
+import argparse
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+DATASET = "dataset"
+
+
+def one_state(path: str, fine: str) -> list[dict]:
+    """The measurement rows of a dataset state and of its re-solve at ``fine``."""
+    import capscale
+    from capscale.analysis.measure import measure
+
+    st = capscale.load(path)
+    rows = [dict(measure(st).to_row(), resolution=DATASET, seconds=st.wall_time,
+                 newton=st.iterations, gmres=st.linear_iterations)]
+    t = time.perf_counter()
+    f = capscale.solve(st.law, st.C, st.Ca, resolution=fine, initial=st)
+    sec = time.perf_counter() - t
+    if f.converged:
+        rows.append(dict(measure(f).to_row(), resolution=fine, seconds=sec, newton=f.iterations,
+                         gmres=f.linear_iterations))
+    else:
+        rows.append(dict(law=st.law, C=st.C, Ca=st.Ca, converged=False, resolution=fine,
+                         seconds=sec, newton=f.iterations, gmres=f.linear_iterations,
+                         reason=f.reason))
+    return rows
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--states", default=None, help="the dataset's folder (default data/states)")
+    ap.add_argument("--branches", nargs="+", required=True, help="branch folders in it")
+    ap.add_argument("--fine", default="auto:12,0.5,30", help="the finer resolution or policy")
+    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--parquet", required=True)
+    ap.add_argument("--Ca-max", type=float, default=None, help="only states up to this Ca")
+    a = ap.parse_args()
+    import pandas as pd
+    from tqdm.auto import tqdm
+
+    import capscale
+    from capscale.dataset import data_dir
+
+    root = Path(a.states) if a.states else data_dir() / "states"
+    done = set()
+    old = pd.read_parquet(a.parquet) if Path(a.parquet).is_file() else None
+    if old is not None:
+        fine_rows = old[old.resolution == a.fine]
+        done = {(r.law, round(r.C, 10), round(r.Ca, 10)) for r in fine_rows.itertuples()}
+    tasks = []
+    for b in a.branches:
+        for f in sorted((root / b).glob("Ca_*.npz")):
+            st = capscale.load(f)
+            if a.Ca_max is not None and st.Ca > a.Ca_max + 1e-12:
+                continue
+            if (st.law, round(st.C, 10), round(st.Ca, 10)) not in done:
+                tasks.append((st.Ca, str(f)))
+    tasks.sort(reverse=True)   # the sharpest tips (the longest solves) first
+    rows = [] if old is None else old.to_dict("records")
+    env = dict(NUMBA_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    os.environ.update(env)
+    with ProcessPoolExecutor(max_workers=a.jobs) as pool:
+        futs = {pool.submit(one_state, p, a.fine): p for _, p in tasks}
+        for fut in tqdm(as_completed(futs), total=len(futs), unit="state"):
+            new = fut.result()
+            rows.extend(new)
+            r = new[-1]
+            tqdm.write(f"{Path(futs[fut]).parent.name} Ca={r['Ca']:g} {a.fine}: "
+                       f"{r['seconds']:.0f} s, newton {r['newton']}"
+                       + ("" if r.get("converged", True) else f" FAILED ({r['reason']})"))
+            pd.DataFrame(rows).to_parquet(a.parquet, index=False)
+    print(f"{len(rows)} rows -> {a.parquet}")
+
+
+if __name__ == "__main__":
+    main()
