@@ -7,7 +7,9 @@ fixed mesh (14,1,8) and on the tip-layer policy ('auto', the default since
 * step: Skalak C = 1, Ca 1 -> 1.25 from the Ca = 1 state alone (no secant
   predictor: what `capscale solve --from <state>` does);
 * sphere: C = 1, Ca = 1 from the sphere;
-* end: C = 5, Ca 4.75 -> 5 by continuation (the start solved first, untimed).
+* end: C = 5, Ca 4.75 -> 5 by continuation (the start solved first, untimed),
+  from the Ca = 4.75 state alone and (end_secant) with the secant predictor
+  through Ca = 4.5, as a sweep takes it.
 
 Medians over --repeats; every case prints wall time, Newton and GMRES
 iterations, the mesh it ended on, and one operator assembly's GLL pair
@@ -80,6 +82,11 @@ def main():
         if "end" in a.cases:
             start = capscale.solve("skalak", 5.0, 4.75, resolution=res, initial=c5)
             r["end"] = timed(1, "skalak", 5.0, 5.0, resolution=res, initial=start)
+            # the same step as a sweep takes it: secant predictor through Ca = 4.5
+            before = capscale.solve("skalak", 5.0, 4.5, resolution=res,
+                                    initial=capscale.load(STATES / "skalak_C5" / "Ca_4.50000.npz"))
+            r["end_secant"] = timed(1, "skalak", 5.0, 5.0, resolution=res, initial=start,
+                                    previous=before)
             r["end"].update(pair_rate(start))
         print(res, json.dumps(r), flush=True)
     if a.json:
