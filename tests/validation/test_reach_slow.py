@@ -3,20 +3,19 @@ import numpy as np
 import pytest
 
 import capscale
-from capscale.solver.geometry import Resolution
 
 pytestmark = pytest.mark.slow
 
 
 def test_resolution_convergence_c1_ca1():
-    """Skalak C = 1, Ca = 1: Lc, Sc, Wc agree to < 1e-4 (relative) between the
-    default resolution and the next finer one."""
-    res = Resolution()
-    a = capscale.solve("skalak", 1.0, 1.0, resolution=res)
-    b = capscale.solve("skalak", 1.0, 1.0, resolution=res.finer(), initial=a)
-    assert a.converged and b.converged
+    """Skalak C = 1, Ca = 1 from the sphere: Lc, Sc, Wc agree to < 1e-5
+    (relative) between the default (the tip policy) and the finer policy of
+    the convergence table, and the finer one has the higher order."""
+    a = capscale.solve("skalak", 1.0, 1.0)
+    b = capscale.solve("skalak", 1.0, 1.0, resolution="auto:12,0.5,30", initial=a)
+    assert a.converged and b.converged and b.resolution.order > a.resolution.order
     ea, eb = np.array(a.extents()), np.array(b.extents())
-    assert np.all(np.abs(ea / eb - 1) < 1e-4), (ea, eb)
+    assert np.all(np.abs(ea / eb - 1) < 1e-5), (ea, eb)
 
 
 @pytest.mark.parametrize("law,C,Ca_max", [("skalak", 1.0, 3.0), ("skalak", 5.0, 5.0),
