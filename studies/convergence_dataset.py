@@ -8,10 +8,11 @@ measured.
         --fine auto:12,0.5,30 --jobs 2 --parquet data/convergence.parquet
 
 One row per (state, resolution): the dataset's state as it is (resolution
-label "dataset", its concrete mesh in order/layers/ring_ratio) and the fine one
-(resolution label = --fine), with seconds, Newton and GMRES counts of the fine
-solve.  The states are independent tasks, run by --jobs processes, the most
-expensive (highest Ca) first; the table is rewritten after every state, so an
+label "dataset", capscale.analysis.convergence.COARSE; its concrete mesh in
+order/layers/ring_ratio) and the fine one (resolution label = --fine), with
+seconds, Newton and GMRES counts of the fine solve.  The states are
+independent tasks, run by --jobs processes, the most expensive (highest Ca)
+first; each state's rows are merged into the table as it finishes, so an
 interrupted run keeps its rows, and a rerun skips the states already in it.
 ``make convergence`` runs it for data/convergence.parquet;
 capscale.analysis.convergence compares the two rows of each state.
@@ -22,16 +23,17 @@ import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
-DATASET = "dataset"
+from convergence_study import failed_row, write   # studies/ is on the path as a script
 
 
 def one_state(path: str, fine: str) -> list[dict]:
     """The measurement rows of a dataset state and of its re-solve at ``fine``."""
     import capscale
+    from capscale.analysis.convergence import COARSE
     from capscale.analysis.measure import measure
 
     st = capscale.load(path)
-    rows = [dict(measure(st).to_row(), resolution=DATASET, seconds=st.wall_time,
+    rows = [dict(measure(st).to_row(), resolution=COARSE, seconds=st.wall_time,
                  newton=st.iterations, gmres=st.linear_iterations)]
     t = time.perf_counter()
     f = capscale.solve(st.law, st.C, st.Ca, resolution=fine, initial=st)
@@ -40,9 +42,7 @@ def one_state(path: str, fine: str) -> list[dict]:
         rows.append(dict(measure(f).to_row(), resolution=fine, seconds=sec, newton=f.iterations,
                          gmres=f.linear_iterations))
     else:
-        rows.append(dict(law=st.law, C=st.C, Ca=st.Ca, converged=False, resolution=fine,
-                         seconds=sec, newton=f.iterations, gmres=f.linear_iterations,
-                         reason=f.reason))
+        rows.append(failed_row(f, fine, sec))
     return rows
 
 
@@ -55,6 +55,8 @@ def main():
     ap.add_argument("--parquet", required=True)
     ap.add_argument("--Ca-max", type=float, default=None, help="only states up to this Ca")
     a = ap.parse_args()
+    # one thread per worker, set before numba is first imported (the workers fork from here)
+    os.environ.update(NUMBA_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
     import pandas as pd
     from tqdm.auto import tqdm
 
@@ -63,10 +65,10 @@ def main():
 
     root = Path(a.states) if a.states else data_dir() / "states"
     done = set()
-    old = pd.read_parquet(a.parquet) if Path(a.parquet).is_file() else None
-    if old is not None:
-        fine_rows = old[old.resolution == a.fine]
-        done = {(r.law, round(r.C, 10), round(r.Ca, 10)) for r in fine_rows.itertuples()}
+    if Path(a.parquet).is_file():
+        old = pd.read_parquet(a.parquet)
+        done = {(r.law, round(r.C, 10), round(r.Ca, 10))
+                for r in old[old.resolution == a.fine].itertuples()}
     tasks = []
     for b in a.branches:
         for f in sorted((root / b).glob("Ca_*.npz")):
@@ -76,20 +78,16 @@ def main():
             if (st.law, round(st.C, 10), round(st.Ca, 10)) not in done:
                 tasks.append((st.Ca, str(f)))
     tasks.sort(reverse=True)   # the sharpest tips (the longest solves) first
-    rows = [] if old is None else old.to_dict("records")
-    env = dict(NUMBA_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
-    os.environ.update(env)
     with ProcessPoolExecutor(max_workers=a.jobs) as pool:
         futs = {pool.submit(one_state, p, a.fine): p for _, p in tasks}
         for fut in tqdm(as_completed(futs), total=len(futs), unit="state"):
             new = fut.result()
-            rows.extend(new)
+            write(new, a.parquet, append=True)   # an interrupted run keeps its rows
             r = new[-1]
             tqdm.write(f"{Path(futs[fut]).parent.name} Ca={r['Ca']:g} {a.fine}: "
                        f"{r['seconds']:.0f} s, newton {r['newton']}"
                        + ("" if r.get("converged", True) else f" FAILED ({r['reason']})"))
-            pd.DataFrame(rows).to_parquet(a.parquet, index=False)
-    print(f"{len(rows)} rows -> {a.parquet}")
+    print(f"{len(tasks)} states -> {a.parquet}")
 
 
 if __name__ == "__main__":

@@ -84,6 +84,13 @@ def main():
         print(f"{len(rows)} rows -> {a.parquet}")
 
 
+def failed_row(st, resolution, seconds) -> dict:
+    """The table row of a failed solve: what was asked, why it failed, its work."""
+    return dict(law=st.law, C=st.C, Ca=st.Ca, converged=False, reason=st.reason,
+                residual=st.residual, resolution=resolution, seconds=seconds,
+                newton=st.iterations, gmres=st.linear_iterations)
+
+
 def write(rows, path, append):
     """Write the rows (merged into an existing table with ``append``,
     replacing rows of the same law, C, Ca and resolution)."""

@@ -17,7 +17,7 @@ order 12, tip elements of half the size, polar order 30); the rows record the
 concrete mesh of every state (order, layers, ring_ratio) and the policy label
 (resolution).  A failed solve ends the run with a row of converged = False and
 its reason.  ``make convergence-tip`` runs it for data/convergence_tip.parquet,
-``make reach`` for data/reach.parquet.
+``make reach-table`` for data/reach.parquet.
 """
 import argparse
 import time
@@ -25,7 +25,7 @@ from pathlib import Path
 
 import capscale
 from capscale.analysis.measure import measure
-from convergence_study import write   # studies/ is on the path when run as a script
+from convergence_study import failed_row, write   # studies/ is on the path as a script
 
 KEYS = ("Lc", "Sc", "Wc", "area_ratio", "C_xy", "C_xz", "tau_L_y", "tau_W_y", "tau_L_z",
         "tau_max")
@@ -56,9 +56,7 @@ def main():
         sec = time.perf_counter() - t
         if not st.converged:
             print(f"{Ca:g} {a.resolution} FAILED after {sec:.0f} s: {st.reason}", flush=True)
-            rows.append(dict(law=st.law, C=st.C, Ca=Ca, converged=False, reason=st.reason,
-                             residual=st.residual, resolution=a.resolution, seconds=sec,
-                             newton=st.iterations, gmres=st.linear_iterations))
+            rows.append(failed_row(st, a.resolution, sec))
             write(rows, a.parquet, append=True)
             break
         m = measure(st)

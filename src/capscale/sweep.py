@@ -66,7 +66,7 @@ class Branch:
     law: str
     C: float
     Ca: tuple
-    resolution: Resolution | TipPolicy = TipPolicy()   # a fixed mesh, or the tip policy
+    resolution: Resolution | TipPolicy = TipPolicy.parse(DEFAULT_RESOLUTION)  # or a fixed mesh
     options: dict = field(default_factory=dict, hash=False, compare=False)
     start: float | None = None  # Ca of the first solve from the sphere (default: the lowest)
     seed: str | None = None     # start from this branch's state at `start` (continuation in C)

@@ -6,6 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from capscale.analysis.convergence import resolution_changes, select
 from capscale.dataset import data_dir, load_table
 from capscale.solver.adaptive import TipPolicy
 
@@ -31,13 +32,9 @@ def table():
 
 
 def changes(law, C, ca_range, columns):
-    t = table()
-    t = t[(t.law == law) & np.isclose(t.C, C) & (t.Ca >= ca_range[0] - 1e-9)
-          & (t.Ca <= ca_range[1] + 1e-9)]
-    b = t[t.resolution == BASE].set_index("Ca")
-    f = t[t.resolution == FINE].set_index("Ca")
-    both = b.index.intersection(f.index)
-    return (b.loc[both, list(columns)] / f.loc[both, list(columns)] - 1).abs()
+    """|auto / finer - 1| of each state that both policies reached."""
+    d = select(resolution_changes(table(), columns, coarse=BASE, fine=FINE), law, C, ca_range)
+    return d.set_index("Ca")[[f"{q}_rel" for q in columns]]
 
 
 @pytest.mark.parametrize("law,C,ca_range,columns,bound", BOUNDS,

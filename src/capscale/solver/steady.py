@@ -76,8 +76,6 @@ def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,
                               progress=progress, quadrature=quadrature, **option_overrides)
     t0 = time.perf_counter()
     opt = SolverOptions.from_mapping(option_overrides, base=options)
-    initial = _as_state(initial, "initial")
-    previous = _as_state(previous, "previous")
     res = Resolution.parse(resolution)
     prob = Problem.make(law, C, Ca, res, quadrature)
     if initial is not None and not initial.converged:
