@@ -4,7 +4,7 @@ VENV    ?= .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
-.PHONY: install demo test test-slow lint bench reach tip-resolution edge-fit data table convergence convergence-orders convergence-tip reach-table quadrature figures book clean
+.PHONY: install demo test test-slow lint bench reach tip-resolution edge-fit data table convergence convergence-orders convergence-tip reach-table branch-ends quadrature figures book clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -66,12 +66,14 @@ data: $(STAMP)
 	test -f data/convergence.parquet || $(MAKE) convergence
 	test -f data/convergence_orders.parquet || $(MAKE) convergence-orders
 	test -f data/quadrature.json || $(MAKE) quadrature
+	test -f data/branch_ends.parquet || $(MAKE) branch-ends
 
-## convergence: every state of the paper's branches in the dataset (C = 0.1, 0.5, 1, 5, NH)
+## convergence: every state of the paper's branches in the dataset (C = 0.1, 0.5, 1, 5, NH) and
+## of the C <= 0 branches (C = 0, -0.25)
 ## re-solved on a finer discretisation (order 12, tip elements of half the size, polar order 30)
 ## from the dataset's state; resumable (states already in the table are skipped: remove the
 ## table after `make data` changed the dataset)
-CONV_BRANCHES := skalak_C0.1 skalak_C0.5 skalak_C1 skalak_C5 neo-hookean
+CONV_BRANCHES := skalak_C0.1 skalak_C0.5 skalak_C1 skalak_C5 neo-hookean skalak_C0 skalak_C-0.25
 convergence: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python studies/convergence_dataset.py --branches $(CONV_BRANCHES) \
 	    --fine auto:12,0.5,30 --jobs 2 --parquet data/convergence.parquet
@@ -112,6 +114,19 @@ reach-table: $(STAMP)
 	$(BIN)/python -c "import glob, pandas as pd; fs = sorted(glob.glob('data/reach_C*.parquet')); \
 	    pd.concat([pd.read_parquet(f) for f in fs]).to_parquet('data/reach.parquet', index=False)"
 	rm -f data/reach_C*.parquet
+
+## branch-ends: where the C = -0.25 branch ends, at the dataset's resolution and a finer one
+## (order 12, tip elements of half the size, polar order 30): continuation in Ca from a
+## dataset state (branch, first step, minimum step, from Ca) in steps halved on every failure
+## down to the minimum step; every state and the end go to data/branch_ends.parquet
+## (studies/branch_end.py; about 25 min on one core). Not C = 0: from Ca = 1.125 one step on
+## `auto` costs about 5 min, and its end moves with the path (see book/softer.md)
+END_RUNS := "skalak_C-0.25 0.0005 1e-5 0.011"
+branch-ends: $(STAMP)
+	for e in $(END_RUNS); do set -- $$e; \
+	    NUMBA_NUM_THREADS=1 $(BIN)/python studies/branch_end.py --branch $$1 --step $$2 \
+	        --min-step $$3 --from-Ca $$4 --resolutions auto auto:12,0.5,30 \
+	        --parquet data/branch_ends.parquet || exit 1; done
 
 ## quadrature: accuracy of the single-layer quadrature on the extreme states
 quadrature: $(STAMP)

@@ -4,6 +4,7 @@ chapters:
   - file: method
   - file: validation
   - file: results
+  - file: softer
   - file: scaling
   - file: identify
   - file: limits

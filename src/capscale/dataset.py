@@ -11,8 +11,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .analysis.paper import PAPER_BRANCHES  # noqa: F401  (re-exported: the paper's branches)
+from .analysis.paper import PAPER_BRANCHES  # (re-exported: the paper's branches)
 from .solver.laws import get_law
+
+# beyond the paper: the Skalak capsules softer in area than C = 0.1 (issue 10,
+# item 3), which the paper could compute only in "very limited" cases (§3)
+SOFT_BRANCHES = [("skalak", 0.0), ("skalak", -0.25)]
+# the branches drawn as curves in figures 1, 2 and 5-7
+FIGURE_BRANCHES = PAPER_BRANCHES + SOFT_BRANCHES
 
 
 # columns that figures, fits and identification read

@@ -18,26 +18,35 @@ from .analysis import predictions as pred
 from .analysis.fits import FitError, column, fit_branch
 from .analysis.paper import (FIGURE3_CA, PAPER_AREA_MARKS, PAPER_FITS,
                              PAPER_MAX_CA, PAPER_TENSION_RATIO)
-from .dataset import PAPER_BRANCHES, label, load_table, select_branch, state_of
+from .dataset import (FIGURE_BRANCHES, SOFT_BRANCHES, label, load_table,
+                      select_branch, state_of)
 
 STYLE = {("skalak", 0.1): dict(color="tab:red", marker="o"),
          ("skalak", 0.5): dict(color="tab:orange", marker="s"),
          ("skalak", 1.0): dict(color="tab:green", marker="^"),
          ("skalak", 5.0): dict(color="tab:blue", marker="D"),
-         ("neo-hookean", 0.0): dict(color="k", marker="v")}
-SKALAK = [b for b in PAPER_BRANCHES if b[0] == "skalak"]
+         ("neo-hookean", 0.0): dict(color="k", marker="v"),
+         # beyond the paper (C <= 0): open markers
+         ("skalak", 0.0): dict(color="tab:purple", marker="P", mfc="none"),
+         ("skalak", -0.25): dict(color="tab:brown", marker="X", mfc="none")}
+SKALAK = [b for b in FIGURE_BRANCHES if b[0] == "skalak"]
 
 
 
 
-def _plot_branches(ax, table, x, y, branches=PAPER_BRANCHES, ls="-", legend=True, **kw):
+def _plot_branches(ax, table, x, y, branches=FIGURE_BRANCHES, ls="-", legend=True, **kw):
+    """One curve per branch (the paper's, then the C <= 0 ones, marked
+    'beyond the paper' in the legend); branches missing from the table are
+    skipped."""
     for law, C in branches:
         r = select_branch(table, law, C)
         if r.empty:
             continue
         st = STYLE[(law, C)]
+        text = label(law, C) + (" (beyond the paper)" if (law, C) in SOFT_BRANCHES else "")
         ax.plot(column(r, x), column(r, y), ls=ls, color=st["color"], marker=st["marker"],
-                ms=3.5, lw=1.2, label=label(law, C) if legend else None, **kw)
+                mfc=st.get("mfc", st["color"]), ms=4 if "mfc" in st else 3.5, lw=1.2,
+                label=text if legend else None, **kw)
 
 
 def _reference_line(ax, table, law, C, quantity, exponent, lc_min, text, ca_max=np.inf,
@@ -92,14 +101,14 @@ def _save(fig, out: Path, name: str) -> list[Path]:
 
 # ----------------------------------------------------------------------------
 def figure1(table):
-    """Fig. 1: Lc, Sc, Wc against Ca for Skalak C = 0.1, 0.5, 1, 5."""
-    fig, ax = plt.subplots(figsize=(6, 4.5))
+    """Fig. 1: Lc, Sc, Wc against Ca for Skalak C = 0.1, 0.5, 1, 5 (and C <= 0)."""
+    fig, ax = plt.subplots(figsize=(8, 4.5))
     for q, ls in (("Lc", "-"), ("Sc", "--"), ("Wc", ":")):
         _plot_branches(ax, table, "Ca", q, SKALAK, ls=ls, legend=(q == "Lc"))
     ax.set_xlabel("Ca")
     ax.set_ylabel(r"$L_c$ (—), $S_c$ (- -), $W_c$ (···)")
     ax.set_title("Fig. 1: steady half-lengths")
-    ax.legend(frameon=False)
+    ax.legend(frameon=False, loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=9)
     return fig
 
 
@@ -188,9 +197,30 @@ def figure4(table, data=None):
                          row_labels=["(a) from +z", "(b) askew"])
 
 
+def figure13(table, data=None):
+    """Beyond the paper: the C <= 0 capsules at the highest Ca of their
+    branches, next to C = 0.1 at the Ca of the C = 0 end, (a) from +z and
+    (b) askew (figure 4's views)."""
+    cases = []
+    for law, C in SOFT_BRANCHES:
+        r = select_branch(table, law, C)
+        if len(r):
+            cases.append((law, C, float(r["Ca"].max())))
+    if cases:
+        cases.insert(0, ("skalak", 0.1, cases[0][2]))
+    else:  # no C <= 0 branch in the table: an empty frame that says so
+        fig = plt.figure(figsize=(6, 2))
+        fig.text(0.5, 0.5, "no C <= 0 states in the dataset", ha="center")
+        return fig
+    return _shape_figure(table, cases, [(90, -90), (55, -80)],
+                         "Beyond the paper: C ≤ 0 capsules at the ends of their branches "
+                         "(left: C = 0.1 at the Ca of the C = 0 end)", data,
+                         row_labels=["(a) from +z", "(b) askew"])
+
+
 def figure5(table):
     """Fig. 5: surface area S_B/S_B0 against Lc; the paper's quoted values as marks."""
-    fig, ax = plt.subplots(figsize=(6, 4.5))
+    fig, ax = plt.subplots(figsize=(8, 4.5))
     _plot_branches(ax, table, "Lc", "area_ratio")
     for i, (C, L, s) in enumerate(PAPER_AREA_MARKS):
         ax.plot(L, s, "*", ms=14, mfc="none", color=STYLE[("skalak", C)]["color"],
@@ -198,7 +228,7 @@ def figure5(table):
     ax.set_xlabel("$L_c$")
     ax.set_ylabel("$S_B/S_B^0$")
     ax.set_title("Fig. 5: surface area")
-    ax.legend(frameon=False)
+    ax.legend(frameon=False, loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=9)
     return fig
 
 
@@ -237,8 +267,10 @@ def figure7(table, data=None):
     _plot_branches(axs[1], table, "Lc", "C_xz", SKALAK, legend=False)
     ringed = starred = False
     for ax, q in zip(axs, ("C_xy", "C_xz"), strict=True):
-        for law, C in (PAPER_BRANCHES if q == "C_xy" else SKALAK):
+        for law, C in (FIGURE_BRANCHES if q == "C_xy" else SKALAK):
             r = select_branch(table, law, C)
+            if r.empty:
+                continue
             col = STYLE[(law, C)]["color"]
             if not errs.empty:
                 e = errs[(errs["law"] == law) & np.isclose(errs["C"], C)]
@@ -523,9 +555,9 @@ def figure12(table):
 
 FIGURES = {f"figure{k}": f for k, f in enumerate(
     [figure1, figure2, figure3, figure4, figure5, figure6, figure7, figure8, figure9,
-     figure10, figure11, figure12], start=1)}
-PAPER_FIGURES = [f"figure{k}" for k in range(1, 12)]   # figure12 is beyond the paper
-NEEDS_STATES = {"figure3", "figure4", "figure7", "figure8"}   # also read data/
+     figure10, figure11, figure12, figure13], start=1)}
+PAPER_FIGURES = [f"figure{k}" for k in range(1, 12)]   # figures 12, 13 are beyond the paper
+NEEDS_STATES = {"figure3", "figure4", "figure7", "figure8", "figure13"}   # also read data/
 
 
 def make_all(out="figures", data=None, only=None) -> list[Path]:

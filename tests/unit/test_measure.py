@@ -29,6 +29,7 @@ def test_ellipsoid_extents_area_curvatures(mesh_default, abc):
     assert abs(r["volume_ratio"] - A * B * Cz) < 1e-10
     assert r["C_xy"] == pytest.approx(A / B**2, rel=1e-6)
     assert r["C_xz"] == pytest.approx(A / Cz**2, rel=1e-6)
+    assert r["C_yz"] == pytest.approx(Cz / B**2, rel=1e-6)   # x = 0 section at the front
     from capscale.analysis.measure import section_curvature_fit
     assert section_curvature_fit(mesh_default, x, 2) == pytest.approx(A / B**2, rel=1e-6)
     assert section_curvature_fit(mesh_default, x, 1) == pytest.approx(A / Cz**2, rel=1e-6)
@@ -58,6 +59,10 @@ def test_homogeneous_stretch_tensions(mesh_default, law, C):
     assert r["tau_W_y"] == pytest.approx(tWy, abs=1e-9)
     assert r["tau_L_z"] == pytest.approx(tLz, abs=1e-9)
     assert r["lambda_L_y"] == pytest.approx(max(l1, l3), abs=1e-10)
+    # at the tip the tangent plane is yz: stretches l2 along y, l3 along z
+    assert r["tau_S_x"] == pytest.approx(tens(l2, l3)[0], abs=1e-9)
+    assert r["tau_W_x"] == pytest.approx(tens(l3, l2)[0], abs=1e-9)
+    assert r["tau_min"] <= min(r["tau_S_x"], r["tau_W_x"], r["tau_W_y"], r["tau_W_z"]) + 1e-12
 
 
 def test_bad_input(tmp_path):

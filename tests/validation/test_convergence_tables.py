@@ -19,6 +19,7 @@ CURVATURES = ("C_xy", "C_xz")
 TENSIONS = ("tau_L_y", "tau_W_y", "tau_L_z", "tau_max")
 PAPER = [("skalak", 0.1), ("skalak", 0.5), ("skalak", 1.0), ("skalak", 5.0),
          ("neo-hookean", 0.0)]
+SOFT = [("skalak", 0.0), ("skalak", -0.25)]   # beyond the paper (book/softer.md)
 
 ALL = (0.0, np.inf)
 # (law, C, Ca range, columns, bound) as quoted in README ("Known limits") and
@@ -36,6 +37,13 @@ BOUNDS = [
     ("skalak", 0.1, ALL, ("tau_L_y", "tau_L_z", "tau_max"), 3.8e-3),
     ("neo-hookean", 0.0, ALL, SMOOTH, 7.6e-5), ("neo-hookean", 0.0, ALL, CURVATURES, 8.1e-4),
     ("neo-hookean", 0.0, ALL, TENSIONS, 1.6e-3),
+    # beyond the paper (book/softer.md): C = -0.25 is converged except its tip
+    # curvature C_xy near the end (the tip is compressed along y)
+    ("skalak", -0.25, ALL, SMOOTH, 4.5e-6), ("skalak", -0.25, ALL, ("C_xz",), 7.2e-3),
+    ("skalak", -0.25, (0, 0.006), ("C_xy",), 6.0e-3), ("skalak", -0.25, ALL, TENSIONS, 7.3e-3),
+    # C = 0: the flat capsule's widths and curvatures are not converged (book/softer.md)
+    ("skalak", 0.0, ALL, SMOOTH, 7.3e-3), ("skalak", 0.0, ALL, ("Lc", "Wc"), 4.1e-4),
+    ("skalak", 0.0, ALL, CURVATURES, 2.3e-2), ("skalak", 0.0, ALL, TENSIONS, 7.9e-3),
 ]
 
 
@@ -46,7 +54,9 @@ def table():
 
 @pytest.fixture(scope="module")
 def changes(table):
-    return resolution_changes(table, SMOOTH + CURVATURES + TENSIONS, strict=True)
+    # states whose fine solve failed are left out (test_every_row_is_converged_and_finer
+    # says which may fail)
+    return resolution_changes(table, SMOOTH + CURVATURES + TENSIONS)
 
 
 @pytest.mark.parametrize("law,C,ca_range,columns,bound", BOUNDS,
@@ -62,17 +72,32 @@ def test_quoted_bounds_hold(changes, law, C, ca_range, columns, bound):
     assert worst <= bound, f"largest relative change {worst:.2e} > quoted {bound:g}"
 
 
-def test_the_table_covers_every_state_of_the_paper_branches(table):
+# states without a row: their fine solve was stopped by hand (book/softer.md)
+MISSING = {("skalak", 0.0): [1.125]}   # no convergence after 45 min on the finer policy
+
+
+def test_the_table_covers_every_state_of_the_paper_and_soft_branches(table):
     ds = load_table()
-    for law, C in PAPER:
+    for law, C in PAPER + SOFT:
         have = np.sort(select(table[table.resolution == COARSE], law, C)["Ca"].to_numpy())
-        want = np.sort(ds[(ds.law == law) & np.isclose(ds.C, C)]["Ca"].to_numpy())
+        want = ds[(ds.law == law) & np.isclose(ds.C, C)]["Ca"].to_numpy()
+        want = np.sort([c for c in want if not np.isclose(c, MISSING.get((law, C), [])).any()])
         np.testing.assert_allclose(have, want, err_msg=f"{law} C={C}")
 
 
 def test_every_row_is_converged_and_finer(table):
-    assert table.converged.all()
-    assert (table.residual <= 1e-6).all()
+    """Every row converged, except fine solves of states whose membrane is
+    compressed somewhere (tau_min < 0 in the dataset: weakly determined, see
+    book/limits.md), and at most one such state per branch."""
+    bad = table[~table.converged]
+    assert (bad.resolution != COARSE).all()
+    ds = load_table().set_index(["law", "C", "Ca"])
+    for (law, C, Ca), _ in bad.groupby(["law", "C", "Ca"]):
+        assert ds.loc[(law, C, Ca), "tau_min"] < 0, (law, C, Ca)
+    assert not bad.duplicated(["law", "C"]).any()
+    ok = table[table.converged]
+    assert (ok.residual <= 1e-6).all()
+    table = ok
     fine = table[table.resolution != COARSE].set_index(["law", "C", "Ca"])
     coarse = table[table.resolution == COARSE].set_index(["law", "C", "Ca"]).loc[fine.index]
     assert (fine.order > coarse.order).all()

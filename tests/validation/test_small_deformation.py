@@ -20,9 +20,11 @@ import capscale
 from capscale.analysis.predictions import small_deformation_slope
 
 
-@pytest.mark.parametrize("law,C", [("skalak", 1.0), ("neo-hookean", 0.0), ("skalak", 0.1)])
-def test_deformation_slope_matches_first_order_theory(law, C):
-    ca = 0.005
+# C = -0.25 (area modulus K = 1/2) is probed at smaller Ca: from the sphere its
+# continuation stalls at Ca ~ 0.008 (the compressed top point; see book/softer)
+@pytest.mark.parametrize("law,C,ca", [("skalak", 1.0, 0.005), ("neo-hookean", 0.0, 0.005),
+                                      ("skalak", 0.1, 0.005), ("skalak", -0.25, 0.002)])
+def test_deformation_slope_matches_first_order_theory(law, C, ca):
     ratios = []
     for Ca in (ca, 2 * ca):
         st = capscale.solve(law, C, Ca, resolution=8)

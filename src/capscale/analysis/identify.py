@@ -43,10 +43,13 @@ class IdentificationError(ValueError):
 class ShapeModel:
     """Smooth Lc(Ca, C), Sc(Ca, C) from the dataset's Skalak branches."""
 
-    def __init__(self, table, min_branches: int = 4):
+    def __init__(self, table, min_branches: int = 4, C_min: float = 0.0):
         from scipy.interpolate import CubicSpline, RectBivariateSpline
 
-        sk = table[(table["law"] == "skalak") & (table["C"] > -0.5)]   # every Skalak branch
+        # every Skalak branch with C > C_min: the C <= 0 branches end early (C = 0 at
+        # Ca = 1.125, C = -0.25 at 0.011, book/softer.md) and would cut the model's
+        # common Ca range to theirs
+        sk = table[(table["law"] == "skalak") & (table["C"] > C_min)]
         branches = []
         for C, rows in sk.groupby("C"):
             rows = rows.sort_values("Ca")

@@ -163,6 +163,7 @@ class Measurements:
     volume_ratio: float
     C_xy: float
     C_xz: float
+    C_yz: float           # lateral edge: curvature of the x = 0 section at the front point
     tau_L_y: float
     tau_W_y: float
     tau_L_z: float
@@ -170,6 +171,10 @@ class Measurements:
     tau_max: float
     tau_max_point: tuple
     tau_max_direction: tuple
+    tau_S_x: float        # at the tip (+x): tension along y (the z = 0 section)
+    tau_W_x: float        # at the tip: tension along z (the y = 0 section)
+    tau_min: float        # the smallest principal tension on the membrane (< 0: compressed)
+    tau_min_point: tuple
     lambda_L_y: float
     lambda_W_y: float
 
@@ -217,17 +222,21 @@ def measure_shape(mesh: OctantMesh, x: np.ndarray, law: str, C: float,
     ms = membrane_state(mesh, ref, x, law, C)
     ex, ez = np.array([1.0, 0, 0]), np.array([0, 0, 1.0])
     i_max = int(np.argmax(ms["tau1"]))
+    i_min = int(np.argmin(ms["tau2"]))
     return dict(
         Lc=ext[0][0], Sc=ext[1][0], Wc=ext[2][0],
         D=(ext[0][0] - ext[1][0]) / (ext[0][0] + ext[1][0]),
         Lc_point=tuple(ext[0][1]), Sc_point=tuple(ext[1][1]), Wc_point=tuple(ext[2][1]),
         area_ratio=area / (4 * np.pi), volume_ratio=vol / (4 * np.pi / 3),
         C_xy=section_curvature(mesh, x, tip, 2), C_xz=section_curvature(mesh, x, tip, 1),
+        C_yz=section_curvature(mesh, x, front, 0),
         tau_L_y=_tension_along(ms, top, ex), tau_W_y=_tension_along(ms, top, ez),
         tau_L_z=_tension_along(ms, front, ex),
         tau_W_z=_tension_along(ms, front, np.array([0, 1.0, 0])),
         tau_max=float(ms["tau1"][i_max]), tau_max_point=tuple(x[i_max]),
         tau_max_direction=tuple(ms["e_tau1"][i_max] * np.sign(ms["e_tau1"][i_max][0] or 1.0)),
+        tau_S_x=_tension_along(ms, tip, np.array([0, 1.0, 0])), tau_W_x=_tension_along(ms, tip, ez),
+        tau_min=float(ms["tau2"][i_min]), tau_min_point=tuple(x[i_min]),
         lambda_L_y=float(ms["l1"][top]), lambda_W_y=float(ms["l2"][top]),
     )
 

@@ -1,0 +1,129 @@
+"""Where a branch of steady states ends, at two or more resolutions.
+
+From the dataset's last state of a branch, the continuation in Ca goes on at
+each resolution in steps that halve on every failure, until a step smaller
+than ``--min-step`` fails.  Every converged state is a row (kind "state"); the
+end is a row (kind "end": the last converged Ca, the Ca that failed and why).
+If the branch ends at a fold (a saddle-node: dCa/dLc -> 0), Ca(Lc) is a
+parabola near its maximum; a quadratic fit of Ca against Lc over the last
+states gives the fold's Ca* and Lc* (columns fold_Ca, fold_Lc of the end row,
+NaN when the fitted parabola opens upwards).
+
+    NUMBA_NUM_THREADS=1 python studies/branch_end.py --branch skalak_C-0.25 \\
+        --resolutions auto auto:12,0.5,30 --step 0.0005 --min-step 2e-6 \\
+        --parquet data/branch_ends.parquet
+
+The table is merged by (branch, resolution): re-running one replaces its rows.
+"""
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+import capscale
+from capscale.analysis.measure import measure
+from capscale.dataset import data_dir, load_table, state_of
+from capscale.solver.laws import get_law
+
+
+def fold_fit(Ca, Lc, n=5):
+    """(Ca*, Lc*) of the parabola Ca = a + b Lc + c Lc^2 through the last n
+    states (least squares); NaN when it has no maximum (c >= 0)."""
+    Ca, Lc = np.asarray(Ca)[-n:], np.asarray(Lc)[-n:]
+    if len(Ca) < 3:
+        return np.nan, np.nan
+    c, b, a = np.polyfit(Lc, Ca, 2)
+    if c >= 0:
+        return np.nan, np.nan
+    L = -b / (2 * c)
+    return float(a + b * L + c * L**2), float(L)
+
+
+def run(law, C, seed, resolution, step, min_step, ca_max, max_states, log):
+    rows = []
+    t0 = time.perf_counter()
+    cur = capscale.solve(law, C, seed.Ca, resolution=resolution, initial=seed)
+    if not cur.converged:
+        raise SystemExit(f"{resolution}: the seed Ca = {seed.Ca} does not converge "
+                         f"({cur.reason})")
+    prev, h, fail = None, step, None
+
+    def add(st, sec):
+        m = measure(st)
+        rows.append(dict(kind="state", Ca=st.Ca, Lc=m.Lc, Sc=m.Sc, Wc=m.Wc,
+                         area_ratio=m.area_ratio, C_xy=m.C_xy, tau_W_y=m.tau_W_y,
+                         residual=st.residual, seconds=sec, newton=st.iterations))
+        log(f"{resolution}: Ca = {st.Ca:.6g} Lc = {m.Lc:.6f} C_xy = {m.C_xy:.4g} "
+            f"residual {st.residual:.1e} ({sec:.0f} s)")
+
+    add(cur, time.perf_counter() - t0)
+    while h >= min_step and len(rows) < max_states and cur.Ca < ca_max - 1e-12:
+        Ca = min(round(cur.Ca + h, 12), ca_max)
+        t = time.perf_counter()
+        st = capscale.solve(law, C, Ca, resolution=resolution, initial=cur, previous=prev,
+                            min_step_fraction=1.0)
+        if st.converged:
+            add(st, time.perf_counter() - t)
+            prev, cur = cur, st
+        else:
+            fail = (Ca, st.reason)
+            log(f"{resolution}: Ca = {Ca:.6g} failed ({st.reason}); step {h:g} -> {h / 2:g}")
+            h /= 2
+    states = pd.DataFrame(rows)
+    fCa, fLc = fold_fit(states.Ca, states.Lc)
+    end = dict(kind="end", Ca=cur.Ca, Lc=float(states.Lc.iloc[-1]),
+               C_xy=float(states.C_xy.iloc[-1]), residual=cur.residual,
+               failed_Ca=np.nan if fail is None else fail[0],
+               reason="" if fail is None else fail[1],
+               ended=bool(h < min_step), fold_Ca=fCa, fold_Lc=fLc,
+               seconds=time.perf_counter() - t0)
+    return pd.concat([states, pd.DataFrame([end])], ignore_index=True)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--branch", required=True, help="dataset branch name, e.g. skalak_C0")
+    ap.add_argument("--resolutions", nargs="+", default=["auto", "auto:12,0.5,30"])
+    ap.add_argument("--from-Ca", type=float, default=None,
+                    help="start from the dataset's state at this Ca (default: its last)")
+    ap.add_argument("--seed", default=None, help="start from this state file instead")
+    ap.add_argument("--step", type=float, required=True, help="first Ca step")
+    ap.add_argument("--min-step", type=float, required=True,
+                    help="the end is where a step below this fails")
+    ap.add_argument("--Ca-max", type=float, default=np.inf)
+    ap.add_argument("--max-states", type=int, default=200)
+    ap.add_argument("--parquet", default=str(data_dir() / "branch_ends.parquet"))
+    a = ap.parse_args()
+    if a.seed:
+        seed = capscale.load(a.seed)
+        law, C = seed.law, seed.C
+    else:
+        T = load_table()
+        rows = T[T.branch == a.branch]
+        if rows.empty:
+            raise SystemExit(f"no branch {a.branch!r} in the dataset")
+        law, C = rows.law.iloc[0], float(rows.C.iloc[0])
+        seed = state_of(T, law, C, a.from_Ca)
+    out = Path(a.parquet)
+    for res in a.resolutions:
+        d = run(law, C, seed, res, a.step, a.min_step, a.Ca_max, a.max_states,
+                lambda s: print(s, flush=True))
+        d.insert(0, "resolution", res)
+        d.insert(0, "C", C if get_law(law).has_hardness else 0.0)
+        d.insert(0, "law", law)
+        d.insert(0, "branch", a.branch)
+        d["version"] = capscale.__version__
+        old = pd.read_parquet(out) if out.is_file() else pd.DataFrame()
+        if len(old):
+            old = old[~((old.branch == a.branch) & (old.resolution == res))]
+        pd.concat([old, d], ignore_index=True).to_parquet(out, index=False)
+        e = d[d.kind == "end"].iloc[0]
+        print(f"{a.branch} {res}: last Ca = {e.Ca:.6g} (Lc {e.Lc:.5f}), failed at "
+              f"{e.failed_Ca:.6g}; fold fit Ca* = {e.fold_Ca:.6g}, Lc* = {e.fold_Lc:.5f}",
+              flush=True)
+
+
+if __name__ == "__main__":
+    main()
