@@ -4,6 +4,9 @@ then continuation in Ca up (until Lc reaches --Lc-max or the branch ends) and
 down (until it ends or --Ca-min), at one resolution.  The end of a direction
 is where the adaptive continuation gives up (step below 1/64 of ca_step);
 re-run at a second resolution to show that an end is physical.
+The dataset's C <= 0 branches come from data/sweep.toml (`make data`) and
+their ends from studies/branch_end.py (`make branch-ends`); this script is the
+exploration that preceded them.
 
     NUMBA_NUM_THREADS=1 python experiments/soft_branches.py --C 0 -0.25 \\
         --resolution auto --parquet soft.parquet --states soft_states
