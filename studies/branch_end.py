@@ -21,11 +21,11 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from convergence_study import write   # studies/ is on the path as a script
 
 import capscale
 from capscale.analysis.measure import measure
 from capscale.dataset import data_dir, load_table, state_of
-from capscale.solver.laws import get_law
 
 
 def fold_fit(Ca, Lc, n=5):
@@ -111,14 +111,11 @@ def main():
         d = run(law, C, seed, res, a.step, a.min_step, a.Ca_max, a.max_states,
                 lambda s: print(s, flush=True))
         d.insert(0, "resolution", res)
-        d.insert(0, "C", C if get_law(law).has_hardness else 0.0)
+        d.insert(0, "C", C)   # 0 for a law without hardness, as in the dataset
         d.insert(0, "law", law)
         d.insert(0, "branch", a.branch)
         d["version"] = capscale.__version__
-        old = pd.read_parquet(out) if out.is_file() else pd.DataFrame()
-        if len(old):
-            old = old[~((old.branch == a.branch) & (old.resolution == res))]
-        pd.concat([old, d], ignore_index=True).to_parquet(out, index=False)
+        write(d, out, append=True, key=("branch", "resolution"))   # a re-run replaces its run
         e = d[d.kind == "end"].iloc[0]
         print(f"{a.branch} {res}: last Ca = {e.Ca:.6g} (Lc {e.Lc:.5f}), failed at "
               f"{e.failed_Ca:.6g}; fold fit Ca* = {e.fold_Ca:.6g}, Lc* = {e.fold_Lc:.5f}",

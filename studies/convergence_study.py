@@ -91,15 +91,15 @@ def failed_row(st, resolution, seconds) -> dict:
                 newton=st.iterations, gmres=st.linear_iterations)
 
 
-def write(rows, path, append):
+def write(rows, path, append, key=("law", "C", "Ca", "resolution")):
     """Write the rows (merged into an existing table with ``append``,
-    replacing rows of the same law, C, Ca and resolution)."""
+    replacing the old rows whose ``key`` columns match a new row's)."""
     import pandas as pd
 
     table = pd.DataFrame(rows)
     if append and Path(path).is_file():
         old = pd.read_parquet(path)
-        key = ["law", "C", "Ca", "resolution"]
+        key = list(key)
         keep = ~old.set_index(key).index.isin(table.set_index(key).index)
         table = pd.concat([old[keep], table], ignore_index=True)
     table.to_parquet(path, index=False)

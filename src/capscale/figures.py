@@ -27,8 +27,8 @@ STYLE = {("skalak", 0.1): dict(color="tab:red", marker="o"),
          ("skalak", 5.0): dict(color="tab:blue", marker="D"),
          ("neo-hookean", 0.0): dict(color="k", marker="v"),
          # beyond the paper (C <= 0): open markers
-         ("skalak", 0.0): dict(color="tab:purple", marker="P", mfc="none"),
-         ("skalak", -0.25): dict(color="tab:brown", marker="X", mfc="none")}
+         ("skalak", 0.0): dict(color="tab:purple", marker="P", mfc="none", ms=4),
+         ("skalak", -0.25): dict(color="tab:brown", marker="X", mfc="none", ms=4)}
 SKALAK = [b for b in FIGURE_BRANCHES if b[0] == "skalak"]
 
 
@@ -45,7 +45,7 @@ def _plot_branches(ax, table, x, y, branches=FIGURE_BRANCHES, ls="-", legend=Tru
         st = STYLE[(law, C)]
         text = label(law, C) + (" (beyond the paper)" if (law, C) in SOFT_BRANCHES else "")
         ax.plot(column(r, x), column(r, y), ls=ls, color=st["color"], marker=st["marker"],
-                mfc=st.get("mfc", st["color"]), ms=4 if "mfc" in st else 3.5, lw=1.2,
+                mfc=st.get("mfc", st["color"]), ms=st.get("ms", 3.5), lw=1.2,
                 label=text if legend else None, **kw)
 
 
@@ -201,20 +201,17 @@ def figure13(table, data=None):
     """Beyond the paper: the C <= 0 capsules at the highest Ca of their
     branches, next to C = 0.1 at the Ca of the C = 0 end, (a) from +z and
     (b) askew (figure 4's views)."""
-    cases = []
-    for law, C in SOFT_BRANCHES:
-        r = select_branch(table, law, C)
-        if len(r):
-            cases.append((law, C, float(r["Ca"].max())))
+    last = {(law, C): select_branch(table, law, C)["Ca"].max() for law, C in SOFT_BRANCHES}
+    cases = [(law, C, float(ca)) for (law, C), ca in last.items() if np.isfinite(ca)]
     if cases:
-        cases.insert(0, ("skalak", 0.1, cases[0][2]))
+        cases.insert(0, ("skalak", 0.1, cases[0][2]))   # at the first soft branch's end
     else:  # no C <= 0 branch in the table: an empty frame that says so
         fig = plt.figure(figsize=(6, 2))
         fig.text(0.5, 0.5, "no C <= 0 states in the dataset", ha="center")
         return fig
     return _shape_figure(table, cases, [(90, -90), (55, -80)],
                          "Beyond the paper: C ≤ 0 capsules at the ends of their branches "
-                         "(left: C = 0.1 at the Ca of the C = 0 end)", data,
+                         f"(left: C = 0.1 at the Ca of the C = {cases[1][1]:g} end)", data,
                          row_labels=["(a) from +z", "(b) askew"])
 
 

@@ -220,7 +220,7 @@ def measure_shape(mesh: OctantMesh, x: np.ndarray, law: str, C: float,
     area, vol = surface_integrals(mesh, x)
     tip, top, front = mesh.node_of("tip"), mesh.node_of("top"), mesh.node_of("front")
     ms = membrane_state(mesh, ref, x, law, C)
-    ex, ez = np.array([1.0, 0, 0]), np.array([0, 0, 1.0])
+    ex, ey, ez = np.eye(3)
     i_max = int(np.argmax(ms["tau1"]))
     i_min = int(np.argmin(ms["tau2"]))
     return dict(
@@ -232,10 +232,10 @@ def measure_shape(mesh: OctantMesh, x: np.ndarray, law: str, C: float,
         C_yz=section_curvature(mesh, x, front, 0),
         tau_L_y=_tension_along(ms, top, ex), tau_W_y=_tension_along(ms, top, ez),
         tau_L_z=_tension_along(ms, front, ex),
-        tau_W_z=_tension_along(ms, front, np.array([0, 1.0, 0])),
+        tau_W_z=_tension_along(ms, front, ey),
         tau_max=float(ms["tau1"][i_max]), tau_max_point=tuple(x[i_max]),
         tau_max_direction=tuple(ms["e_tau1"][i_max] * np.sign(ms["e_tau1"][i_max][0] or 1.0)),
-        tau_S_x=_tension_along(ms, tip, np.array([0, 1.0, 0])), tau_W_x=_tension_along(ms, tip, ez),
+        tau_S_x=_tension_along(ms, tip, ey), tau_W_x=_tension_along(ms, tip, ez),
         tau_min=float(ms["tau2"][i_min]), tau_min_point=tuple(x[i_min]),
         lambda_L_y=float(ms["l1"][top]), lambda_W_y=float(ms["l2"][top]),
     )
