@@ -4,7 +4,7 @@ VENV    ?= .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
-.PHONY: install demo test test-slow lint bench reach tip-resolution edge-fit data table convergence convergence-orders convergence-tip reach-table branch-ends quadrature figures book clean
+.PHONY: install demo test test-slow lint bench reach tip-resolution edge-fit data table convergence convergence-orders convergence-tip reach-table branch-ends mesh-options quadrature figures book clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -67,6 +67,7 @@ data: $(STAMP)
 	test -f data/convergence_orders.parquet || $(MAKE) convergence-orders
 	test -f data/quadrature.json || $(MAKE) quadrature
 	test -f data/branch_ends.parquet || $(MAKE) branch-ends
+	test -f data/mesh_options.parquet || $(MAKE) mesh-options
 
 ## convergence: every state of the paper's branches in the dataset (C = 0.1, 0.5, 1, 5, NH) and
 ## of the C <= 0 branches (C = 0, -0.25)
@@ -127,6 +128,18 @@ branch-ends: $(STAMP)
 	    NUMBA_NUM_THREADS=1 $(BIN)/python studies/branch_end.py --branch $$1 --step $$2 \
 	        --min-step $$3 --from-Ca $$4 --resolutions auto auto:12,0.5,30 \
 	        --parquet data/branch_ends.parquet || exit 1; done
+
+## mesh-options: which refinement removes the error of the smooth parts (issue 10): the
+## dataset's policy, order 12, and order 10 with strips graded towards the rim (1 or 2), each
+## re-solved from a dataset state and compared with a reference refined in order, tip, rim and
+## polar order (studies/mesh_options.py -> data/mesh_options.parquet; about 1.5 h on 2 cores)
+MESH_STATES := skalak_C0.1/Ca_1.50000 skalak_C0/Ca_0.75000 neo-hookean/Ca_0.40000 \
+    skalak_C0.1/Ca_2.87500 skalak_C1/Ca_6.00000
+mesh-options: $(STAMP)
+	NUMBA_NUM_THREADS=1 $(BIN)/python studies/mesh_options.py \
+	    --states $(foreach s,$(MESH_STATES),data/states/$(s).npz) \
+	    --options auto auto:12 auto:10,rim=1 auto:10,rim=2,q_layered=40 \
+	    --reference auto:12,0.5,40,rim=2 --jobs 2 --parquet data/mesh_options.parquet
 
 ## quadrature: accuracy of the single-layer quadrature on the extreme states
 quadrature: $(STAMP)

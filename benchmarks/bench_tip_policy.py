@@ -9,7 +9,9 @@ fixed mesh (14,1,8) and on the tip-layer policy ('auto', the default since
 * sphere: C = 1, Ca = 1 from the sphere;
 * end: C = 5, Ca 4.75 -> 5 by continuation (the start solved first, untimed),
   from the Ca = 4.75 state alone and (end_secant) with the secant predictor
-  through Ca = 4.5, as a sweep takes it.
+  through Ca = 4.5, as a sweep takes it;
+* flat: C = 0.1, Ca 1.5 -> 1.625 from the Ca = 1.5 state alone (a lamellar
+  capsule with a sharp rim: the case the rim strips are for).
 
 Medians over --repeats; every case prints wall time, Newton and GMRES
 iterations, the mesh it ended on, and one operator assembly's GLL pair
@@ -63,7 +65,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--resolutions", nargs="+", default=["14,1,8", "auto"])
-    ap.add_argument("--cases", nargs="+", default=["step", "sphere", "end"])
+    ap.add_argument("--cases", nargs="+", default=["step", "sphere", "end", "flat"])
     ap.add_argument("--json", default=None)
     a = ap.parse_args()
     out = {}
@@ -88,6 +90,11 @@ def main():
             r["end_secant"] = timed(1, "skalak", 5.0, 5.0, resolution=res, initial=start,
                                     previous=before)
             r["end"].update(pair_rate(start))
+        if "flat" in a.cases:
+            c01 = capscale.load(STATES / "skalak_C0.1" / "Ca_1.50000.npz")
+            flat = capscale.solve("skalak", 0.1, 1.5, resolution=res, initial=c01)
+            r["flat"] = timed(a.repeats, "skalak", 0.1, 1.625, resolution=res, initial=flat)
+            r["flat"].update(pair_rate(flat))
         print(res, json.dumps(r), flush=True)
     if a.json:
         with open(a.json, "w") as fh:

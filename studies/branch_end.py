@@ -26,6 +26,7 @@ from convergence_study import write   # studies/ is on the path as a script
 import capscale
 from capscale.analysis.measure import measure
 from capscale.dataset import data_dir, load_table, state_of
+from capscale.solver.laws import get_law
 
 
 def fold_fit(Ca, Lc, n=5):
@@ -84,7 +85,8 @@ def run(law, C, seed, resolution, step, min_step, ca_max, max_states, log):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--branch", required=True, help="dataset branch name, e.g. skalak_C0")
+    ap.add_argument("--branch", default=None,
+                    help="dataset branch name, e.g. skalak_C0 (with --seed: the seed's branch)")
     ap.add_argument("--resolutions", nargs="+", default=["auto", "auto:12,0.5,30"])
     ap.add_argument("--from-Ca", type=float, default=None,
                     help="start from the dataset's state at this Ca (default: its last)")
@@ -99,6 +101,9 @@ def main():
     if a.seed:
         seed = capscale.load(a.seed)
         law, C = seed.law, seed.C
+        a.branch = a.branch or get_law(law).branch_name(C)
+    elif a.branch is None:
+        raise SystemExit("give --branch (a dataset branch) or --seed (a state file)")
     else:
         T = load_table()
         rows = T[T.branch == a.branch]

@@ -124,7 +124,8 @@ def _cmd_measure(args) -> int:
 
 def _cmd_demo(args) -> int:
     print("capscale demo: Skalak C = 1 capsule, Ca = 0.5, resolution "
-          f"{args.resolution} ('auto' or order[,nsub[,tip[,grade[,layers,ratio]]]])")
+          f"{args.resolution} ('auto' or order[,nsub[,tip[,grade[,layers,ratio[,rim,"
+          "rim_ratio]]]]])")
     argv = ["solve", "--law", "skalak", "--C", "1", "--Ca", "0.5",
             "--resolution", str(args.resolution)] + (["--out", args.out] if args.out else [])
     return _cmd_solve(build_parser().parse_args(argv))
@@ -217,9 +218,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="capillary number mu G a / Gs")
     s.add_argument("--resolution", default=None,
                    help="'auto' (the default: tip layers chosen from the tip curvature; "
-                        "'auto:order[,resolve[,q]]' tunes it), or a fixed mesh: polynomial "
-                        "order, or 'order,nsub[,tip[,grade[,layers,ratio]]]' "
-                        "(e.g. 14,1,8; tip layers 10,1,4,1,4,0.2)")
+                        "'auto:order[,resolve[,q]]' tunes it, field=value entries too, "
+                        "e.g. 'auto:10,rim=2' for strips graded towards the rim of a flat "
+                        "capsule), or a fixed mesh: polynomial order, or "
+                        "'order,nsub[,tip[,grade[,layers,ratio[,rim,rim_ratio]]]]' "
+                        "(e.g. 14,1,8; tip layers 10,1,4,1,4,0.2; and rim strips "
+                        "10,1,4,1,4,0.2,2,0.25)")
     s.add_argument("--from", dest="from_state", default=None,
                    help="start from this state file (continuation)")
     s.add_argument("--tol", type=_positive_float("tol"), default=1e-6,

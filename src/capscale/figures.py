@@ -34,7 +34,7 @@ SKALAK = [b for b in FIGURE_BRANCHES if b[0] == "skalak"]
 
 
 
-def _plot_branches(ax, table, x, y, branches=FIGURE_BRANCHES, ls="-", legend=True, **kw):
+def plot_branches(ax, table, x, y, branches=FIGURE_BRANCHES, ls="-", legend=True, **kw):
     """One curve per branch (the paper's, then the C <= 0 ones, marked
     'beyond the paper' in the legend); branches missing from the table are
     skipped."""
@@ -104,7 +104,7 @@ def figure1(table):
     """Fig. 1: Lc, Sc, Wc against Ca for Skalak C = 0.1, 0.5, 1, 5 (and C <= 0)."""
     fig, ax = plt.subplots(figsize=(8, 4.5))
     for q, ls in (("Lc", "-"), ("Sc", "--"), ("Wc", ":")):
-        _plot_branches(ax, table, "Ca", q, SKALAK, ls=ls, legend=(q == "Lc"))
+        plot_branches(ax, table, "Ca", q, SKALAK, ls=ls, legend=(q == "Lc"))
     ax.set_xlabel("Ca")
     ax.set_ylabel(r"$L_c$ (—), $S_c$ (- -), $W_c$ (···)")
     ax.set_title("Fig. 1: steady half-lengths")
@@ -117,7 +117,7 @@ def figure2(table):
     fig, axs = plt.subplots(1, 3, figsize=(13, 4))
     for ax, q, lab in zip(axs, ("Sc", "Wc", "S_over_W"), ("$S_c$", "$W_c$", "$S_c/W_c$"),
                           strict=True):
-        _plot_branches(ax, table, "Lc", q)
+        plot_branches(ax, table, "Lc", q)
         ax.set_xlabel("$L_c$")
         ax.set_ylabel(lab)
     for ax, t in zip(axs, "abc", strict=True):
@@ -218,7 +218,7 @@ def figure13(table, data=None):
 def figure5(table):
     """Fig. 5: surface area S_B/S_B0 against Lc; the paper's quoted values as marks."""
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    _plot_branches(ax, table, "Lc", "area_ratio")
+    plot_branches(ax, table, "Lc", "area_ratio")
     for i, (C, L, s) in enumerate(PAPER_AREA_MARKS):
         ax.plot(L, s, "*", ms=14, mfc="none", color=STYLE[("skalak", C)]["color"],
                 label="paper (§3, §5)" if i == 0 else None)
@@ -232,8 +232,8 @@ def figure5(table):
 def figure6(table):
     """Fig. 6: maximum principal tension against (a) Ca and (b) Lc."""
     fig, axs = plt.subplots(1, 2, figsize=(11, 4.2))
-    _plot_branches(axs[0], table, "Ca", "tau_max")
-    _plot_branches(axs[1], table, "Lc", "tau_max")
+    plot_branches(axs[0], table, "Ca", "tau_max")
+    plot_branches(axs[1], table, "Lc", "tau_max")
     axs[0].set_xlabel("Ca")
     axs[1].set_xlabel("$L_c$")
     for ax, t in zip(axs, "ab", strict=True):
@@ -260,8 +260,8 @@ def figure7(table, data=None):
     tipf = data_dir(data) / "convergence_tip.parquet"
     tip = pd.read_parquet(tipf) if tipf.is_file() else pd.DataFrame()
     fig, axs = plt.subplots(1, 2, figsize=(12, 4.6))
-    _plot_branches(axs[0], table, "Lc", "C_xy")
-    _plot_branches(axs[1], table, "Lc", "C_xz", SKALAK, legend=False)
+    plot_branches(axs[0], table, "Lc", "C_xy")
+    plot_branches(axs[1], table, "Lc", "C_xz", SKALAK, legend=False)
     ringed = starred = False
     for ax, q in zip(axs, ("C_xy", "C_xz"), strict=True):
         for law, C in (FIGURE_BRANCHES if q == "C_xy" else SKALAK):

@@ -78,3 +78,56 @@ def test_solve_adaptive_refines_until_the_tip_is_resolved():
                          previous=_cone_state(st.resolution, 2.4, 0.1 * np.exp(-4.8)))
     assert len(calls) == 1 and st2.resolution.layers >= st.resolution.layers
 
+
+
+def test_rim_strips_are_the_fewest_that_resolve_the_rim_curvature():
+    from capscale.solver.adaptive import rim_curvature
+
+    fixed = TipPolicy(rim=2)
+    assert fixed.strips_for(1e4) == 2 and fixed.resolution(0).rim == 2
+    p = TipPolicy(rim=3, rim_resolve=10.0)
+    assert p.adaptive_rim and p.resolution(2).rim == 0
+    for c in np.geomspace(1.0, 1e4, 30):
+        r = p.strips_for(c)
+        assert p.rim_ratio ** r * c <= p.rim_resolve or r == p.rim
+        assert r == 0 or p.rim_ratio ** (r - 1) * c > p.rim_resolve
+    # two or more strips get the rim's polar order, rings alone the layered one
+    assert p.quadrature(2, None, 2) == {"q": 40} and p.quadrature(2, None, 1) == {"q": 25}
+    assert p.quadrature(0, {"q": 30}, 3) == {"q": 30}
+    assert p.admits(p.resolution(1, 2)) and not p.admits(Resolution.parse(
+        "10,1,4,1,1,0.2,4,0.25")) and not fixed.admits(p.resolution(1, 1))
+    # the measured rim curvature is the x = 0 section's at the front point
+    m = build_mesh((10, 1, 4.0, 1.0, 0, 0.25, 3, 0.2))
+    from .test_geometry import _rounded_lens
+    assert rim_curvature(m, _rounded_lens(m.X, 1e-2)) == pytest.approx(
+        (1 + 0.5 / 1e-2) / 0.09, rel=1e-5)
+
+
+def test_solve_adaptive_adds_rim_strips_when_the_rim_sharpens():
+    """A stand-in solver whose rim sharpens with Ca: the converged state comes
+    back with the strips its rim curvature needs, and never fewer than its start."""
+    from capscale.solver.adaptive import rim_curvature
+
+    from .test_geometry import _rounded_lens
+
+    calls = []
+
+    def fake_solve(law, C, Ca, resolution, initial=None, previous=None, quadrature=None, **kw):
+        calls.append(resolution)
+        m = build_mesh(resolution)
+        return State(law="skalak", C=0.1, Ca=Ca, resolution=resolution,
+                     x=_rounded_lens(m.X, 1.0 / (1 + 10 * Ca), squash=0.5), converged=True,
+                     reason="converged", residual=0.0, volume_error=0.0, iterations=1,
+                     linear_iterations=1, wall_time=1.0, version="test")
+
+    p = TipPolicy(order=6, rim=3, rim_resolve=10.0)
+    st = fake_solve("skalak", 0.1, 0.1, p.resolution(0))
+    calls.clear()
+    out = solve_adaptive(fake_solve, "skalak", 0.1, 2.0, p, initial=st)
+    need = p.strips_for(rim_curvature(out.mesh, out.x))
+    assert out.resolution.rim == need > 0 and calls[-1].rim == need
+    # chosen from the start, then refined (an unresolved rim measures too blunt: maybe twice)
+    strips = [c.rim for c in calls]
+    assert len(calls) >= 2 and strips[0] == 0 and strips == sorted(strips)
+    back = solve_adaptive(fake_solve, "skalak", 0.1, 2.1, p, initial=out)
+    assert back.resolution.rim >= out.resolution.rim

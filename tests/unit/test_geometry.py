@@ -184,3 +184,97 @@ def test_tip_layer_curvature_converges_with_order():
         errs.append(abs(section_curvature(m, x, m.node_of("tip"), 2) / ((4 + 1 / d) / 0.09) - 1))
     rates = np.array(errs[:-1]) / np.array(errs[1:])
     assert np.all(rates > 10), errs
+
+
+@pytest.mark.parametrize("layers", [0, 3])
+def test_rim_strips_are_conforming_and_graded_towards_the_rim(layers):
+    from capscale.solver.geometry import rim_breakpoints
+
+    plain = build_mesh((8, 1, 4.0, 1.0, layers, 0.2))
+    m = build_mesh((8, 1, 4.0, 1.0, layers, 0.2, 2, 0.25))
+    # rim + 1 = 3 strips on the +z face and on every +x element touching y = 0
+    assert m.n_elements == plain.n_elements + 2 * (1 + (layers + 1))
+    area, vol = area_volume(m, m.X)
+    assert abs(area - 4 * np.pi) < 1e-9 and abs(vol - 4 * np.pi / 3) < 1e-9
+    edges = {}
+    for e in range(m.n_elements):
+        c = m.conn[e]
+        for ed in (c[:, 0], c[:, -1], c[0, :], c[-1, :]):
+            edges.setdefault(tuple(sorted(ed)), []).append(e)
+    for key, owners in edges.items():
+        on_plane = np.any(np.all(m.fixed[list(key)], axis=0))
+        assert len(owners) == (1 if on_plane else 2), (key, owners)
+    # the elements along the rim (an edge in y = 0) are thinner in y than the plain mesh's
+    def rim_width(mesh):
+        w = []
+        for e in range(mesh.n_elements):
+            on_rim = mesh.fixed[mesh.conn[e], 1]
+            if on_rim.any() and mesh.face[e] == 2:
+                w.append(mesh.X[mesh.conn[e], 1].max())
+        return max(w)
+    s = rim_breakpoints(2, 0.25)
+    assert np.allclose(s, [0, 0.0625, 0.25, 1])
+    assert rim_width(m) < 0.1 * rim_width(plain)
+
+
+def test_rim_resolution_parsing_policy_and_state_roundtrip(tmp_path):
+    from capscale.solver.adaptive import TipPolicy
+
+    r = Resolution.parse("10,1,4,1,2,0.2,2,0.3")
+    assert (r.rim, r.rim_ratio) == (2, 0.3) and r.as_tuple() == (10, 1, 4.0, 1.0, 2, 0.2, 2, 0.3)
+    assert r.same_elements(r.finer()) and not r.same_elements(Resolution.parse(
+        "10,1,4,1,2,0.2,3,0.3"))
+    for bad in ((10, 1, 4, 1, 2, 0.2, 2.5, 0.3), (10, 2, 4, 1, 0, 0.2, 2, 0.3),
+                (10, 1, 4, 1, 2, 0.2, 2), (10, 1, 4, 1, 2, 0.2, 2, 1.5)):
+        with pytest.raises(ValueError):
+            Resolution.parse(bad)
+    _assert_state_roundtrip(r, tmp_path / "r.npz")
+    p = TipPolicy.parse("auto:12,0.5,rim=2,rim_ratio=0.3")
+    assert (p.order, p.resolve, p.rim, p.rim_ratio) == (12, 0.5, 2, 0.3)
+    assert p.resolution(3).rim == 2 and p.admits(p.resolution(0))
+    for bad in ("auto:10,rim=2.5", "auto:10,size=1", "auto:rim=1,10", "auto:10,order=12"):
+        with pytest.raises(ValueError, match="tip policy"):
+            TipPolicy.parse(bad)
+
+
+def _rounded_lens(X, d, squash=0.3, k=0.5):
+    """A flat capsule-like surface whose rim in the y = 0 plane is rounded at
+    radius ~d (in the reference coordinate Y): the in-plane radius is scaled by
+    1 - k (sqrt(Y^2 + d^2) - d), y by ``squash``; the x = 0 section has the
+    curvature (1 + k/d)/squash^2 at the front point."""
+    g = 1.0 - k * (np.sqrt(X[:, 1] ** 2 + d ** 2) - d)
+    return np.stack([X[:, 0] * g, squash * X[:, 1], X[:, 2] * g], axis=1)
+
+
+def test_rim_strips_resolve_the_rim_curvature_the_plain_mesh_cannot():
+    """The lateral counterpart of the tip test: curvature ~1/d along the rim.
+    Three strips of ratio 0.2 at order 10 give the front-point curvature to
+    < 1e-5 (measured 4.2e-7) for d = 0.01; the single +z element misses it by
+    > 0.5 % even at order 18 (measured 0.7 %), and by 88 % at order 10."""
+    from capscale.analysis.measure import section_curvature
+
+    d = 1e-2
+    exact = (1.0 + 0.5 / d) / 0.3 ** 2
+    err = {}
+    for res in [(18, 1, 4.0), (10, 1, 4.0, 1.0, 2, 0.2, 3, 0.2)]:
+        m = build_mesh(res)
+        err[res] = abs(section_curvature(m, _rounded_lens(m.X, d), m.node_of("front"), 0)
+                       / exact - 1)
+    assert err[(10, 1, 4.0, 1.0, 2, 0.2, 3, 0.2)] < 1e-5
+    assert err[(18, 1, 4.0)] > 5e-3
+
+
+def test_rim_curvature_converges_with_order():
+    """On a fixed rim-graded mesh the rim curvature error falls spectrally
+    with the order (asserted: each +2 in order gains > 10)."""
+    from capscale.analysis.measure import section_curvature
+
+    d = 1e-2
+    exact = (1.0 + 0.5 / d) / 0.3 ** 2
+    errs = []
+    for order in (4, 6, 8, 10):
+        m = build_mesh((order, 1, 4.0, 1.0, 0, 0.25, 3, 0.2))
+        errs.append(abs(section_curvature(m, _rounded_lens(m.X, d), m.node_of("front"), 0)
+                        / exact - 1))
+    rates = np.array(errs[:-1]) / np.array(errs[1:])
+    assert np.all(rates > 10), errs

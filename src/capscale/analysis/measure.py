@@ -148,6 +148,8 @@ class Measurements:
     tip_factor: float
     layers: int
     ring_ratio: float
+    rim: int
+    rim_ratio: float
     converged: bool
     residual: float
     volume_error: float
@@ -255,6 +257,7 @@ def measure(state) -> Measurements:
     r = state.resolution
     return Measurements(law=state.law, C=state.C, Ca=state.Ca, order=r.order, nsub=r.nsub,
                         tip_factor=r.tip, layers=r.layers,
-                        ring_ratio=r.ratio if r.layers else float("nan"),
+                        ring_ratio=r.ratio if r.layers else float("nan"), rim=r.rim,
+                        rim_ratio=r.rim_ratio if r.rim else float("nan"),
                         converged=state.converged, residual=state.residual,
                         volume_error=state.volume_error, version=state.version, **vals)

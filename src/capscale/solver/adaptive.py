@@ -18,6 +18,11 @@ On two or more rings the polar quadrature needs more points than its default
 single-layer velocity is off by up to 4.7e-3 (median 1.1e-4) of G a at the
 default q = 15 and Lc by 5e-5 relative; the rules with q >= 25 give Lc within
 1e-5 of each other and C_xy within 0.05 %.  The policy therefore raises q to ``q_layered`` there.
+
+Flat (lamellar) capsules have a second sharp edge: the rim in the y = 0
+plane, whose curvature C_yz (x = 0 section at the front point) reaches 22-53
+for C <= 0.1.  The policy can grade strips towards it as well, a fixed number
+or chosen from C_yz like the rings from the tip (``rim_resolve``).
 """
 from __future__ import annotations
 
@@ -35,7 +40,14 @@ DEFAULT_RESOLUTION = "auto"
 class TipPolicy:
     """Order, polar remap and ring ratio of the layered mesh, and the rule
     for its number of rings: tip element size (reference arc length, about
-    (pi/4) ratio^layers / tip near the pole) <= resolve / curvature."""
+    (pi/4) ratio^layers / tip near the pole) <= resolve / curvature.
+
+    ``rim`` strips graded towards the y = 0 rim of flat capsules
+    (:func:`~capscale.solver.geometry.rim_strips`): a fixed number, or with
+    ``rim_resolve`` > 0 the most that the rim rule may choose, the fewest r
+    with rim_ratio^r |C_yz| <= rim_resolve.  Two or more strips get the polar
+    order ``q_rim`` (their thin elements need it: measured in
+    data/mesh_options.parquet)."""
 
     order: int = 10
     tip: float = 4.0
@@ -43,15 +55,25 @@ class TipPolicy:
     resolve: float = 1.0
     max_layers: int = 8
     q_layered: int = 25
+    rim: int = 0
+    rim_ratio: float = 0.25
+    rim_resolve: float = 0.0
+    q_rim: int = 40
 
     def __post_init__(self):
-        Resolution(self.order, 1, self.tip, 1.0, 1, self.ratio)   # validates the fields
+        # validates the fields
+        Resolution(self.order, 1, self.tip, 1.0, 1, self.ratio, self.rim, self.rim_ratio)
         if not (np.isfinite(self.resolve) and 0.01 <= self.resolve <= 100.0):
             raise ValueError(f"tip policy resolve must be in [0.01, 100], got {self.resolve!r}")
         if not (isinstance(self.max_layers, (int, np.integer)) and 0 <= self.max_layers <= 8):
             raise ValueError(f"tip policy max_layers must be in [0, 8], got {self.max_layers!r}")
         if not (isinstance(self.q_layered, (int, np.integer)) and 2 <= self.q_layered <= 80):
             raise ValueError(f"tip policy q_layered must be in [2, 80], got {self.q_layered!r}")
+        if not (isinstance(self.q_rim, (int, np.integer)) and 2 <= self.q_rim <= 80):
+            raise ValueError(f"tip policy q_rim must be in [2, 80], got {self.q_rim!r}")
+        if not (np.isfinite(self.rim_resolve) and 0.0 <= self.rim_resolve <= 1e3):
+            raise ValueError(f"tip policy rim_resolve must be in [0, 1000], got "
+                             f"{self.rim_resolve!r}")
 
     def tip_size(self, layers: int) -> float:
         """Reference arc length of the tip element with ``layers`` rings."""
@@ -65,15 +87,40 @@ class TipPolicy:
                 return layers
         return self.max_layers
 
-    def resolution(self, layers: int) -> Resolution:
-        if layers == 0:
-            return Resolution(self.order, 1, self.tip)
-        return Resolution(self.order, 1, self.tip, 1.0, int(layers), self.ratio)
+    @property
+    def adaptive_rim(self) -> bool:
+        """Are the rim strips chosen from the rim curvature (else fixed at ``rim``)?"""
+        return self.rim_resolve > 0.0
 
-    def quadrature(self, layers: int, user: dict | None = None) -> dict | None:
-        """The single-layer rule overrides for a mesh of ``layers`` rings (the
-        caller's own overrides win)."""
-        rule = dict(q=self.q_layered) if layers >= 2 else {}
+    def strips_for(self, rim_curvature: float) -> int:
+        """The rim strips for a rim of this curvature: ``rim`` when fixed; when
+        adaptive the fewest r <= rim with rim_ratio^r * curvature <= rim_resolve."""
+        if not self.adaptive_rim:
+            return self.rim
+        for r in range(self.rim + 1):
+            if self.rim_ratio ** r * abs(float(rim_curvature)) <= self.rim_resolve:
+                return r
+        return self.rim
+
+    def resolution(self, layers: int, strips: int | None = None) -> Resolution:
+        """The mesh of ``layers`` rings and ``strips`` rim strips (default:
+        the fixed ``rim``, or none when the strips are adaptive)."""
+        if strips is None:
+            strips = 0 if self.adaptive_rim else self.rim
+        if layers == 0 and not strips:
+            return Resolution(self.order, 1, self.tip)
+        ratio = self.ratio if layers or not strips else Resolution.ratio
+        return Resolution(self.order, 1, self.tip, 1.0, int(layers), ratio, int(strips),
+                          self.rim_ratio)
+
+    def quadrature(self, layers: int, user: dict | None = None, strips: int = 0) -> dict | None:
+        """The single-layer rule overrides for a mesh of ``layers`` rings and
+        ``strips`` rim strips (the caller's own overrides win)."""
+        rule = {}
+        if strips >= 2:
+            rule = dict(q=max(self.q_rim, self.q_layered))
+        elif layers >= 2:
+            rule = dict(q=self.q_layered)
         rule.update(user or {})
         return rule or None
 
@@ -82,16 +129,21 @@ class TipPolicy:
 
     def admits(self, res: Resolution) -> bool:
         """Is ``res`` one of this policy's meshes?"""
-        return res == self.resolution(res.layers)
+        if res.rim and not (res.rim == self.rim or (self.adaptive_rim and res.rim < self.rim)):
+            return False
+        return res == self.resolution(res.layers, res.rim)
 
     def as_dict(self) -> dict:
         return dict(order=self.order, tip=self.tip, ratio=self.ratio, resolve=self.resolve,
-                    max_layers=self.max_layers, q_layered=self.q_layered)
+                    max_layers=self.max_layers, q_layered=self.q_layered, rim=self.rim,
+                    rim_ratio=self.rim_ratio, rim_resolve=self.rim_resolve, q_rim=self.q_rim)
 
     @classmethod
     def parse(cls, value) -> "TipPolicy":
         """A policy from itself, ``"auto"`` (the defaults),
-        ``"auto:order[,resolve[,q_layered]]"`` or a dict of its fields."""
+        ``"auto:order[,resolve[,q_layered]]"``, the same with ``field=value``
+        entries for any field after the positional ones (``"auto:10,rim=2"``),
+        or a dict of its fields."""
         if isinstance(value, TipPolicy):
             return value
         if isinstance(value, dict):
@@ -105,19 +157,34 @@ class TipPolicy:
             if not rest:
                 return cls()
             try:
-                parts = rest.split(",")
-                if len(parts) > 3:
+                parts = [p.strip() for p in rest.split(",")]
+                pos = [p for p in parts if "=" not in p]
+                named = [p.split("=", 1) for p in parts if "=" in p]
+                if len(pos) > 3 or parts[:len(pos)] != pos:
                     raise ValueError
-                kw = dict(order=int(parts[0]))
-                if len(parts) > 1:
-                    kw["resolve"] = float(parts[1])
-                if len(parts) > 2:
-                    kw["q_layered"] = int(parts[2])
+                kw = dict(zip(("order", "resolve", "q_layered")[:len(pos)], pos, strict=True))
+                for name, text in named:
+                    if name not in cls.__dataclass_fields__ or name in kw:
+                        raise ValueError
+                    kw[name] = text
+                types = {f: type(getattr(cls, f)) for f in cls.__dataclass_fields__}
+                kw = {k: _parse_field(types[k], v) for k, v in kw.items()}
                 return cls(**kw)
             except ValueError as exc:
-                raise ValueError(f"cannot parse tip policy {value!r} ('auto' or "
-                                 "'auto:order[,resolve[,q_layered]]')") from exc
+                raise ValueError(f"cannot parse tip policy {value!r} ('auto', "
+                                 "'auto:order[,resolve[,q_layered]]' or with field=value "
+                                 f"entries, fields {tuple(cls.__dataclass_fields__)})") from exc
         raise ValueError(f"cannot interpret tip policy {value!r}")
+
+
+def _parse_field(kind, text: str):
+    """An int field from an integer literal only, a float field from any number."""
+    if kind is int:
+        v = float(text)
+        if v != int(v):
+            raise ValueError(text)
+        return int(v)
+    return float(text)
 
 
 def is_policy(value) -> bool:
@@ -130,6 +197,14 @@ def tip_curvature(mesh: OctantMesh, x: np.ndarray) -> float:
 
     tip = mesh.node_of("tip")
     return max(abs(section_curvature(mesh, x, tip, 2)), abs(section_curvature(mesh, x, tip, 1)))
+
+
+def rim_curvature(mesh: OctantMesh, x: np.ndarray) -> float:
+    """|C_yz|: the curvature of the x = 0 section at the front point, the
+    sharpness of a flat capsule's rim."""
+    from ..analysis.measure import section_curvature
+
+    return abs(section_curvature(mesh, x, mesh.node_of("front"), 0))
 
 
 def predicted_curvature(state, previous, Ca: float) -> float:
@@ -179,27 +254,30 @@ def solve_adaptive(solve, law, C, Ca, policy: TipPolicy, initial=None, previous=
         return st
     if initial is not None:
         layers = policy.layers_for(predicted_curvature(initial, previous, Ca))
+        strips = policy.strips_for(rim_curvature(initial.mesh, initial.x))
         if Ca >= initial.Ca and policy.admits(initial.resolution):
-            # going up, the tip only sharpens: never fewer rings than the start had
+            # going up, the tip only sharpens: never fewer rings (nor strips) than the start had
             layers = max(layers, initial.resolution.layers)
+            strips = max(strips, initial.resolution.rim)
     else:
-        layers = 0
-    res = policy.resolution(layers)
+        layers, strips = 0, policy.strips_for(0.0)
+    res = policy.resolution(layers, strips)
     prev = previous if previous is not None and previous.resolution == res else None
     st = solve(law, C, Ca, resolution=res, initial=initial, previous=prev,
-               quadrature=policy.quadrature(layers, quadrature), **kw)
+               quadrature=policy.quadrature(layers, quadrature, strips), **kw)
     for _ in range(MAX_REFINEMENTS):
         if not st.converged:
             break
-        need = policy.layers_for(tip_curvature(st.mesh, st.x))
-        if need <= st.resolution.layers:
+        need = max(policy.layers_for(tip_curvature(st.mesh, st.x)), st.resolution.layers)
+        need_strips = max(policy.strips_for(rim_curvature(st.mesh, st.x)), st.resolution.rim)
+        if need == st.resolution.layers and need_strips == st.resolution.rim:
             break
-        finer = solve(law, C, Ca, resolution=policy.resolution(need), initial=st,
-                      quadrature=policy.quadrature(need, quadrature), **kw)
+        finer = solve(law, C, Ca, resolution=policy.resolution(need, need_strips), initial=st,
+                      quadrature=policy.quadrature(need, quadrature, need_strips), **kw)
         if not finer.converged:
             # keep the coarser converged state, and say why it was not refined
-            st = replace(st, reason=f"converged; refinement to {need} tip layers failed "
-                                    f"({finer.reason})")
+            st = replace(st, reason=f"converged; refinement to {need} tip layers and "
+                                    f"{need_strips} rim strips failed ({finer.reason})")
             break
         st = replace(finer, iterations=st.iterations + finer.iterations,
                      linear_iterations=st.linear_iterations + finer.linear_iterations,

@@ -16,13 +16,16 @@ refines them with elements instead: the +x quarter face is cut into a small
 square at the tip and ``layers`` rings around it, each ``ratio`` times the
 size of the next, every ring two quadrilaterals split along the diagonal
 (:func:`tip_layers`).  The mesh stays conforming and the +y and +z faces keep
-one element each.  Nodes are material
+one element each.  ``rim`` >= 1 adds strips graded geometrically towards the
+y = 0 plane, where a flat (lamellar) capsule has its sharp rim: the +z face is
+cut into strips along x, the +x face (its rings and tip square) along rays from
+the tip (:func:`rim_strips`).  Nodes are material
 points: these are their positions on the reference (undeformed) sphere of
 radius 1.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -44,7 +47,9 @@ class Resolution:
     (the corner of the +x face) are the smallest (default 1: uniform;
     experimental, not used by the dataset); ``layers`` >= 1 geometric rings
     of elements round the tip, each ``ratio`` (in (0, 1)) times the size of
-    the next outer one (nsub = 1, grade = 1 only; 0: none)."""
+    the next outer one (nsub = 1, grade = 1 only; 0: none); ``rim`` >= 1
+    strips graded towards the rim in the y = 0 plane, widths ``rim_ratio``
+    times the next (rim + 1 strips; nsub = 1, grade = 1 only; 0: none)."""
 
     order: int = 14
     nsub: int = 1
@@ -52,6 +57,8 @@ class Resolution:
     grade: float = 1.0
     layers: int = 0
     ratio: float = 0.25
+    rim: int = 0
+    rim_ratio: float = 0.25
 
     def __post_init__(self):
         if not (isinstance(self.order, (int, np.integer)) and 4 <= self.order <= 40):
@@ -70,11 +77,18 @@ class Resolution:
             raise ValueError(f"resolution ratio must be in [0.01, 0.9], got {self.ratio!r}")
         if self.layers and (self.nsub != 1 or self.grade != 1.0):
             raise ValueError("tip layers need nsub = 1 and grade = 1")
+        if not (isinstance(self.rim, (int, np.integer)) and 0 <= self.rim <= 6):
+            raise ValueError(f"resolution rim must be an integer in [0, 6], got {self.rim!r}")
+        if not (np.isfinite(self.rim_ratio) and 0.01 <= self.rim_ratio <= 0.9):
+            raise ValueError(f"resolution rim_ratio must be in [0.01, 0.9], got {self.rim_ratio!r}")
+        if self.rim and (self.nsub != 1 or self.grade != 1.0):
+            raise ValueError("rim strips need nsub = 1 and grade = 1")
 
     @classmethod
     def parse(cls, value) -> "Resolution":
         """Accept a Resolution, an int order, a tuple (order, nsub[, tip[,
-        grade[, layers, ratio]]]) or the same as a comma-separated string."""
+        grade[, layers, ratio[, rim, rim_ratio]]]]) or the same as a
+        comma-separated string."""
         if isinstance(value, Resolution):
             return value
         if value is None:
@@ -88,7 +102,7 @@ class Resolution:
             except ValueError as exc:
                 raise ValueError(f"cannot parse resolution {value!r}") from exc
             value = tuple(nums)
-        if isinstance(value, (tuple, list)) and 1 <= len(value) <= 6 and len(value) != 5:
+        if isinstance(value, (tuple, list)) and len(value) in (1, 2, 3, 4, 6, 8):
             if not all(isinstance(v, (int, float, np.integer, np.floating))
                        and not isinstance(v, bool) and np.isfinite(v) for v in value):
                 raise ValueError(f"resolution entries must be finite numbers: {value!r}")
@@ -98,22 +112,27 @@ class Resolution:
             grade = float(value[3]) if len(value) > 3 else cls.grade
             layers = int(value[4]) if len(value) > 4 else cls.layers
             ratio = float(value[5]) if len(value) > 5 else cls.ratio
+            rim = int(value[6]) if len(value) > 6 else cls.rim
+            rim_ratio = float(value[7]) if len(value) > 7 else cls.rim_ratio
             if (order != value[0] or nsub != (value[1] if len(value) > 1 else 1)
-                    or (len(value) > 4 and layers != value[4])):
-                raise ValueError(f"order, nsub and layers must be integers: {value!r}")
-            return cls(order, nsub, tip, grade, layers, ratio)
+                    or (len(value) > 4 and layers != value[4])
+                    or (len(value) > 6 and rim != value[6])):
+                raise ValueError(f"order, nsub, layers and rim must be integers: {value!r}")
+            return cls(order, nsub, tip, grade, layers, ratio, rim, rim_ratio)
         raise ValueError(f"cannot interpret resolution {value!r}")
 
     def finer(self) -> "Resolution":
         """The next finer resolution of the convergence study (order + 4)."""
-        return Resolution(self.order + 4, self.nsub, self.tip, self.grade, self.layers,
-                          self.ratio)
+        return replace(self, order=self.order + 4)
 
     def as_tuple(self):
         """(order, nsub, tip), with grade appended when the mesh is graded,
-        and grade, layers, ratio when it has tip layers (state files of the
-        older meshes keep their three or four entries)."""
+        grade, layers, ratio when it has tip layers, and all eight entries
+        when it has rim strips (state files of the older meshes keep their
+        three, four or six entries)."""
         base = (self.order, self.nsub, self.tip)
+        if self.rim:
+            return (*base, self.grade, self.layers, self.ratio, self.rim, self.rim_ratio)
         if self.layers:
             return (*base, self.grade, self.layers, self.ratio)
         return base if self.grade == 1.0 else (*base, self.grade)
@@ -130,7 +149,8 @@ class Resolution:
     def elements(self) -> tuple:
         """What fixes the elements (everything but the order)."""
         return (self.nsub, self.tip, self.grade, self.layers,
-                self.ratio if self.layers else None)
+                self.ratio if self.layers else None, self.rim,
+                self.rim_ratio if self.rim else None)
 
 
 @dataclass(frozen=True)
@@ -252,6 +272,45 @@ def tip_layers(layers: int, ratio: float) -> list:
     return quads
 
 
+def rim_strips(quads: list, rim: int, rim_ratio: float) -> list:
+    """Cut the +x quarter-face quadrilaterals of :func:`tip_layers` (corners
+    (p00, p10, p11, p01), a along y, b along z) into ``rim + 1`` strips
+    graded towards the edge a = 0, the y = 0 plane: the elements above the
+    diagonal along the rays a = s b from the tip, the tip square along the
+    lines a = s t, with s the breakpoints 0, rim_ratio^rim, ..., rim_ratio, 1.
+    The cuts meet the outer edge b = 1 at a = s, where the strips of the +z
+    face (:func:`_rim_face_strips`) meet it: the mesh stays conforming."""
+    s = rim_breakpoints(rim, rim_ratio)
+    out = []
+    for p00, p10, p11, p01 in quads:
+        if p00[0] == 0.0 and p01[0] == 0.0:   # touches a = 0: cut along a from that edge
+            if p00 == (0.0, 0.0):             # the tip square: vertical lines
+                t = p10[0]
+                cuts = [((s[j] * t, 0.0), (s[j + 1] * t, 0.0), (s[j + 1] * t, t), (s[j] * t, t))
+                        for j in range(s.size - 1)]
+            else:                              # above the diagonal: rays a = s b
+                i, o = p00[1], p01[1]
+                cuts = [((s[j] * i, i), (s[j + 1] * i, i), (s[j + 1] * o, o), (s[j] * o, o))
+                        for j in range(s.size - 1)]
+            out.extend(cuts)
+        else:
+            out.append((p00, p10, p11, p01))
+    return out
+
+
+def rim_breakpoints(rim: int, rim_ratio: float) -> np.ndarray:
+    """0, rim_ratio^rim, ..., rim_ratio, 1: strip boundaries graded towards 0."""
+    return np.concatenate([[0.0], rim_ratio ** np.arange(rim, -1, -1, dtype=float)])
+
+
+def _rim_face_strips(rim: int, rim_ratio: float) -> list:
+    """Corners (a, b) of the +z quarter face (a along x, b along y) cut into
+    strips b in [s_j, s_j+1], graded towards the rim b = 0 (y = 0)."""
+    s = rim_breakpoints(rim, rim_ratio)
+    return [((0.0, s[j]), (1.0, s[j]), (1.0, s[j + 1]), (0.0, s[j + 1]))
+            for j in range(s.size - 1)]
+
+
 def _bilinear(corners, t):
     """(a, b) on the GLL grid of the quadrilateral with these corners."""
     p00, p10, p11, p01 = (np.array(c, dtype=float) for c in corners)
@@ -265,8 +324,15 @@ def _element_parameters(res: Resolution, t: np.ndarray):
     """(face, a, b) of every element of the octant, in mesh order."""
     m = res.nsub
     for face in range(3):
-        if face == 0 and res.layers:
-            for corners in tip_layers(res.layers, res.ratio):
+        if face == 0 and (res.layers or res.rim):
+            quads = tip_layers(res.layers, res.ratio)
+            if res.rim:
+                quads = rim_strips(quads, res.rim, res.rim_ratio)
+            for corners in quads:
+                yield (face, *_bilinear(corners, t))
+            continue
+        if face == 2 and res.rim:
+            for corners in _rim_face_strips(res.rim, res.rim_ratio):
                 yield (face, *_bilinear(corners, t))
             continue
         for i in range(m):

@@ -172,9 +172,9 @@ class State:
         if Ca < 0:
             raise ValueError(f"field 'Ca' must be >= 0, got {Ca}")
         r = meta["resolution"]
-        if not isinstance(r, list) or len(r) not in (3, 4, 6):
+        if not isinstance(r, list) or len(r) not in (3, 4, 6, 8):
             raise ValueError("field 'resolution' must be [order, nsub, tip(, grade(, layers, "
-                             f"ratio))], got {r!r}")
+                             f"ratio(, rim, rim_ratio)))], got {r!r}")
         res = Resolution.parse(tuple(r))
         mesh = build_mesh(res)
         if x.shape != (mesh.n_nodes, 3):
