@@ -93,6 +93,18 @@ def test_graded_resolution_parsing_and_state_roundtrip(tmp_path):
     _assert_state_roundtrip(r, tmp_path / "g.npz")
 
 
+def _assert_conforming(m):
+    """Every element edge off the symmetry planes is shared by exactly two elements."""
+    edges = {}
+    for e in range(m.n_elements):
+        c = m.conn[e]
+        for ed in (c[:, 0], c[:, -1], c[0, :], c[-1, :]):
+            edges.setdefault(tuple(sorted(ed)), []).append(e)
+    for key, owners in edges.items():
+        on_plane = np.any(np.all(m.fixed[list(key)], axis=0))
+        assert len(owners) == (1 if on_plane else 2), (key, owners)
+
+
 def test_tip_layers_are_conforming_and_nested_towards_the_tip():
     from capscale.solver.geometry import tip_layers
     from capscale.solver.kernels import element_sizes
@@ -107,16 +119,7 @@ def test_tip_layers_are_conforming_and_nested_towards_the_tip():
     assert m.n_elements == 3 + 2 * 3
     area, vol = area_volume(m, m.X)   # order 8: the sphere to spectral accuracy
     assert abs(area - 4 * np.pi) < 1e-9 and abs(vol - 4 * np.pi / 3) < 1e-9
-    # conforming: every element edge off the symmetry planes is shared by exactly two elements
-    edges = {}
-    for e in range(m.n_elements):
-        c = m.conn[e]
-        for ed in (c[:, 0], c[:, -1], c[0, :], c[-1, :]):
-            key = tuple(sorted(ed))
-            edges.setdefault(key, []).append(e)
-    for key, owners in edges.items():
-        on_plane = np.any(np.all(m.fixed[list(key)], axis=0))
-        assert len(owners) == (1 if on_plane else 2), (key, owners)
+    _assert_conforming(m)
     # sizes shrink by the ratio towards the tip, whose element is the smallest
     h = element_sizes(np.ascontiguousarray(m.gather(m.X)))
     tip_elem = np.flatnonzero((m.conn == m.node_of("tip")).any(axis=(1, 2)))
@@ -196,14 +199,7 @@ def test_rim_strips_are_conforming_and_graded_towards_the_rim(layers):
     assert m.n_elements == plain.n_elements + 2 * (1 + (layers + 1))
     area, vol = area_volume(m, m.X)
     assert abs(area - 4 * np.pi) < 1e-9 and abs(vol - 4 * np.pi / 3) < 1e-9
-    edges = {}
-    for e in range(m.n_elements):
-        c = m.conn[e]
-        for ed in (c[:, 0], c[:, -1], c[0, :], c[-1, :]):
-            edges.setdefault(tuple(sorted(ed)), []).append(e)
-    for key, owners in edges.items():
-        on_plane = np.any(np.all(m.fixed[list(key)], axis=0))
-        assert len(owners) == (1 if on_plane else 2), (key, owners)
+    _assert_conforming(m)
     # the elements along the rim (an edge in y = 0) are thinner in y than the plain mesh's
     def rim_width(mesh):
         w = []

@@ -109,8 +109,7 @@ class TipPolicy:
             strips = 0 if self.adaptive_rim else self.rim
         if layers == 0 and not strips:
             return Resolution(self.order, 1, self.tip)
-        ratio = self.ratio if layers or not strips else Resolution.ratio
-        return Resolution(self.order, 1, self.tip, 1.0, int(layers), ratio, int(strips),
+        return Resolution(self.order, 1, self.tip, 1.0, int(layers), self.ratio, int(strips),
                           self.rim_ratio)
 
     def quadrature(self, layers: int, user: dict | None = None, strips: int = 0) -> dict | None:
@@ -129,9 +128,8 @@ class TipPolicy:
 
     def admits(self, res: Resolution) -> bool:
         """Is ``res`` one of this policy's meshes?"""
-        if res.rim and not (res.rim == self.rim or (self.adaptive_rim and res.rim < self.rim)):
-            return False
-        return res == self.resolution(res.layers, res.rim)
+        strips = range(self.rim + 1) if self.adaptive_rim else (self.rim,)
+        return res.rim in strips and res == self.resolution(res.layers, res.rim)
 
     def as_dict(self) -> dict:
         return dict(order=self.order, tip=self.tip, ratio=self.ratio, resolve=self.resolve,
