@@ -138,13 +138,14 @@ MESH_STATES := skalak_C0.1/Ca_1.50000 skalak_C0/Ca_0.75000 neo-hookean/Ca_0.4000
 mesh-options: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python studies/mesh_options.py \
 	    --states $(foreach s,$(MESH_STATES),data/states/$(s).npz) \
-	    --options auto auto:12 auto:10,rim=1 auto:10,rim=2,q_layered=40 \
-	    --reference auto:12,0.5,40,rim=2 --jobs 2 --parquet data/mesh_options.parquet
+	    --options auto auto:12 auto:10,rim=1 auto:10,rim=2,q_layered=40,aniso_rim=0 \
+	    --reference auto:12,0.5,40,rim=2,aniso_rim=0 --jobs 2 --parquet data/mesh_options.parquet
 
 ## quadrature: accuracy of the single-layer quadrature on the extreme states
 quadrature: $(STAMP)
-	NUMBA_NUM_THREADS=1 $(BIN)/python studies/quadrature_study.py --resolve 40 \
-	    --resolve-states skalak_C5/Ca_6.00000.npz skalak_C0.1/Ca_2.87500.npz \
+	NUMBA_NUM_THREADS=1 $(BIN)/python studies/quadrature_study.py --resolve q40-aniso-wide \
+	    --resolve-states skalak_C5/Ca_6.00000.npz skalak_C1/Ca_6.00000.npz \
+	    skalak_C0.1/Ca_2.87500.npz \
 	    --json data/quadrature.json
 
 ## table: measure the committed states into data/steady_states.parquet

@@ -19,11 +19,10 @@ capscale.analysis.convergence compares the two rows of each state.
 """
 import argparse
 import os
-import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
-from convergence_study import failed_row, write   # studies/ is on the path as a script
+from convergence_study import resolve_row, write   # studies/ is on the path as a script
 
 
 def one_state(path: str, fine: str) -> list[dict]:
@@ -33,17 +32,8 @@ def one_state(path: str, fine: str) -> list[dict]:
     from capscale.analysis.measure import measure
 
     st = capscale.load(path)
-    rows = [dict(measure(st).to_row(), resolution=COARSE, seconds=st.wall_time,
-                 newton=st.iterations, gmres=st.linear_iterations)]
-    t = time.perf_counter()
-    f = capscale.solve(st.law, st.C, st.Ca, resolution=fine, initial=st)
-    sec = time.perf_counter() - t
-    if f.converged:
-        rows.append(dict(measure(f).to_row(), resolution=fine, seconds=sec, newton=f.iterations,
-                         gmres=f.linear_iterations))
-    else:
-        rows.append(failed_row(f, fine, sec))
-    return rows
+    return [dict(measure(st).to_row(), resolution=COARSE, seconds=st.wall_time,
+                 newton=st.iterations, gmres=st.linear_iterations), resolve_row(st, fine)]
 
 
 def main():

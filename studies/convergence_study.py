@@ -84,6 +84,23 @@ def main():
         print(f"{len(rows)} rows -> {a.parquet}")
 
 
+def resolve_row(st, resolution, mesh_size: bool = False) -> dict:
+    """The measurement row of the state ``st`` re-solved from itself on
+    ``resolution`` (labelled with it), with the seconds and the Newton/GMRES
+    counts of that solve (and the mesh's elements and nodes with
+    ``mesh_size``); the failed row when the solve fails."""
+    t = time.perf_counter()
+    f = capscale.solve(st.law, st.C, st.Ca, resolution=resolution, initial=st)
+    sec = time.perf_counter() - t
+    if not f.converged:
+        return failed_row(f, resolution, sec)
+    row = dict(measure(f).to_row(), resolution=resolution, seconds=sec, newton=f.iterations,
+               gmres=f.linear_iterations)
+    if mesh_size:
+        row.update(elements=f.mesh.n_elements, nodes=f.mesh.n_nodes)
+    return row
+
+
 def failed_row(st, resolution, seconds) -> dict:
     """The table row of a failed solve: what was asked, why it failed, its work."""
     return dict(law=st.law, C=st.C, Ca=st.Ca, converged=False, reason=st.reason,

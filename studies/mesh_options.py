@@ -17,27 +17,17 @@ compares any option with the reference.
 """
 import argparse
 import os
-import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
-from convergence_study import failed_row, write   # studies/ is on the path as a script
+from convergence_study import resolve_row, write   # studies/ is on the path as a script
 
 
 def one_solve(path: str, option: str) -> dict:
     """The measurement row of the dataset state at ``path`` re-solved on ``option``."""
     import capscale
-    from capscale.analysis.measure import measure
 
-    st = capscale.load(path)
-    t = time.perf_counter()
-    f = capscale.solve(st.law, st.C, st.Ca, resolution=option, initial=st)
-    sec = time.perf_counter() - t
-    if not f.converged:
-        return failed_row(f, option, sec)
-    mesh = f.mesh
-    return dict(measure(f).to_row(), resolution=option, seconds=sec, newton=f.iterations,
-                gmres=f.linear_iterations, elements=mesh.n_elements, nodes=mesh.n_nodes)
+    return resolve_row(capscale.load(path), option, mesh_size=True)
 
 
 def main():

@@ -89,7 +89,8 @@ def _cmd_solve(args) -> int:
     initial = State.load(args.from_state) if args.from_state else None
     progress = sys.stderr.isatty() if args.progress is None else args.progress
     st = solve(args.law, args.C, args.Ca, resolution=args.resolution, initial=initial,
-               tol=args.tol, verbose=args.verbose, progress=progress)
+               tol=args.tol, slow_newton=args.slow_newton, verbose=args.verbose,
+               progress=progress)
     if st.converged:
         if out:
             st.save(out)
@@ -228,6 +229,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="start from this state file (continuation)")
     s.add_argument("--tol", type=_positive_float("tol"), default=1e-6,
                    help="max |u| / (G a) at convergence (1e-13 .. 1e-2)")
+    s.add_argument("--slow-newton", type=_number("slow-newton", 0.0), default=0.0,
+                   help="once a full Newton step reduces max |u| by less than this factor, "
+                        "take the Jacobian's shape derivative with the residual's quadrature "
+                        "(0.5 rescues solves that stagnate at pointed ends; default 0: off)")
     s.add_argument("--out", default=None,
                    help="write the converged state (npz); a failed solve writes nothing")
     s.add_argument("--out-failed", default=None,

@@ -91,9 +91,14 @@ def test_rim_strips_are_the_fewest_that_resolve_the_rim_curvature():
         r = p.strips_for(c)
         assert p.rim_ratio ** r * c <= p.rim_resolve or r == p.rim
         assert r == 0 or p.rim_ratio ** (r - 1) * c > p.rim_resolve
-    # two or more strips get the rim's polar order, rings alone the layered one
-    assert p.quadrature(2, None, 2) == {"q": 40} and p.quadrature(2, None, 1) == {"q": 25}
-    assert p.quadrature(0, {"q": 30}, 3) == {"q": 30}
+    # two or more strips get the rim's rule (anisotropic angular pieces), rings
+    # alone the layered order; the caller's overrides win
+    assert p.quadrature(2, None, 2) == {"q": 25, "aniso": 4.0}
+    assert p.quadrature(2, None, 1) == {"q": 25}
+    assert p.quadrature(0, {"q": 30}, 3) == {"q": 30, "aniso": 4.0}
+    assert TipPolicy(q_rim=40, aniso_rim=0.0).quadrature(0, None, 2) == {"q": 40}
+    with pytest.raises(ValueError, match="aniso_rim"):
+        TipPolicy(aniso_rim=0.5)
     assert p.admits(p.resolution(1, 2)) and not p.admits(Resolution.parse(
         "10,1,4,1,1,0.2,4,0.25")) and not fixed.admits(p.resolution(1, 1))
     # the measured rim curvature is the x = 0 section's at the front point

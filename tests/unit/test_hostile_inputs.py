@@ -474,3 +474,38 @@ def test_identify_accepts_a_good_experiment_between_branches(capsys, tmp_path):
     assert code == 0, res["message"]
     assert res["C_ci95"][0] < 3.5 < res["C_ci95"][1]
     assert res["Gs_ci95"][0] < gs < res["Gs_ci95"][1]
+
+
+def test_continuation_never_repeats_a_failed_solve(tiny_state, monkeypatch):
+    """A failing step is retried at half the step actually taken: the same
+    parameter is never solved twice from the same state (the nominal step of
+    a step cut at the target would repeat it), and a re-solve at the start's
+    own parameter (no distance to continue over) is tried once."""
+    import types
+
+    import capscale.solver.continuation as continuation
+    from capscale.solver.newton import SolveResult, SolverOptions
+
+    st = tiny_state[0]
+    tried = []
+
+    class FailsAfterFirst:
+        def __init__(self, prob, guess, options, verbose):
+            tried.append(prob.Ca)
+
+        def run(self):
+            ok = len(tried) == 1
+            return SolveResult(st.x, 0.0, ok, "converged" if ok else "Newton stagnated")
+
+    monkeypatch.setattr(continuation, "Newton", FailsAfterFirst)
+
+    def make(c):
+        return types.SimpleNamespace(Ca=c, mesh=st.mesh)
+
+    # first step 0.9 succeeds, the doubled step is cut at the target 1.0 and fails
+    out = continuation.march(make, st.x, 0.0, 1.0, 0.9, 1.0, SolverOptions())
+    assert tried[:3] == [0.9, 1.0, pytest.approx(0.95)], tried
+    assert len(tried) == len(set(tried)) and "stalled at 0.9" in out.reason
+    tried[:] = [None]     # every solve fails from here
+    out = continuation.march(make, st.x, 0.5, 0.5, 0.5, 0.5, SolverOptions())
+    assert tried[1:] == [0.5] and not out.converged and "re-solve at Ca = 0.5" in out.reason

@@ -99,3 +99,28 @@ def test_graded_mesh_solves_and_resamples():
     assert uni.converged and gr.converged and via.converged
     assert np.allclose(gr.extents(), uni.extents(), rtol=1e-4)
     assert np.allclose(via.extents(), gr.extents(), rtol=1e-6)
+
+
+def test_slow_newton_switches_to_the_exact_shape_derivative(monkeypatch):
+    """With ``slow_newton``, once a full Newton step gains less than that
+    factor the Jacobian products take the shape derivative with the
+    residual's own rule.  A cheap Jacobian made 4x too stiff (steps 4x too
+    short, as the cheap rule's error at pointed tips does in effect) then
+    still converges in a few steps; without the switch (the default so far)
+    the same solve stagnates."""
+    import capscale.solver.newton as newton
+    from capscale.solver.quadrature import JACOBIAN_RULE
+
+    start = capscale.solve("skalak", 1.0, 0.3, resolution=8)
+    exact = newton.Newton.jacobian_action
+
+    def too_stiff_when_cheap(self, z, info, plan):
+        jv = exact(self, z, info, plan)
+        return (lambda v: 4.0 * jv(v)) if plan.rule == JACOBIAN_RULE else jv
+
+    monkeypatch.setattr(newton.Newton, "jacobian_action", too_stiff_when_cheap)
+    st = capscale.solve("skalak", 1.0, 0.4, resolution=8, initial=start, max_newton=30,
+                        slow_newton=newton.RESCUE_SLOW_NEWTON)
+    assert st.converged and st.iterations <= 6, (st.reason, st.history)
+    st = capscale.solve("skalak", 1.0, 0.4, resolution=8, initial=start, max_newton=30)
+    assert not st.converged and "stagnated" in st.reason

@@ -6,8 +6,8 @@ book/validation.md ("Where the error of the flat capsules comes from") say.
 Each row is a dataset state re-solved on one option from that state alone:
 the dataset's policy ``auto`` (order 10, rings at the tip), ``auto:12`` (the
 order raised), and order 10 with one or two strips graded towards the rim
-(``auto:10,rim=1``, ``auto:10,rim=2,q_layered=40``), against a reference refined
-in order, tip, rim and polar order (``auto:12,0.5,40,rim=2``).
+(``auto:10,rim=1``, ``auto:10,rim=2,q_layered=40,aniso_rim=0``), against a reference refined
+in order, tip, rim and polar order (``auto:12,0.5,40,rim=2,aniso_rim=0``).
 """
 import numpy as np
 import pandas as pd
@@ -16,8 +16,9 @@ import pytest
 from capscale.analysis.convergence import resolution_changes
 from capscale.dataset import data_dir
 
-REFERENCE = "auto:12,0.5,40,rim=2"
-AUTO, ORDER12, RIM1, RIM2 = "auto", "auto:12", "auto:10,rim=1", "auto:10,rim=2,q_layered=40"
+REFERENCE = "auto:12,0.5,40,rim=2,aniso_rim=0"
+AUTO, ORDER12, RIM1 = "auto", "auto:12", "auto:10,rim=1"
+RIM2 = "auto:10,rim=2,q_layered=40,aniso_rim=0"
 WIDTHS = ("Lc", "Sc", "Wc", "area_ratio")
 TENSIONS = ("tau_L_y", "tau_W_y", "tau_L_z", "tau_max")
 FLAT = [("skalak", 0.1), ("skalak", 0.0), ("neo-hookean", 0.0)]   # rims with C_yz > 20

@@ -58,7 +58,8 @@ class TipPolicy:
     rim: int = 0
     rim_ratio: float = 0.25
     rim_resolve: float = 0.0
-    q_rim: int = 40
+    q_rim: int = 25
+    aniso_rim: float = 4.0
 
     def __post_init__(self):
         # validates the fields
@@ -71,6 +72,10 @@ class TipPolicy:
             raise ValueError(f"tip policy q_layered must be in [2, 80], got {self.q_layered!r}")
         if not (isinstance(self.q_rim, (int, np.integer)) and 2 <= self.q_rim <= 80):
             raise ValueError(f"tip policy q_rim must be in [2, 80], got {self.q_rim!r}")
+        if not (np.isfinite(self.aniso_rim) and (self.aniso_rim == 0.0
+                                                 or 1.0 < self.aniso_rim <= 10.0)):
+            raise ValueError(f"tip policy aniso_rim must be 0 (off) or in (1, 10], got "
+                             f"{self.aniso_rim!r}")
         if not (np.isfinite(self.rim_resolve) and 0.0 <= self.rim_resolve <= 1e3):
             raise ValueError(f"tip policy rim_resolve must be in [0, 1000], got "
                              f"{self.rim_resolve!r}")
@@ -118,6 +123,8 @@ class TipPolicy:
         rule = {}
         if strips >= 2:
             rule = dict(q=max(self.q_rim, self.q_layered))
+            if self.aniso_rim:
+                rule["aniso"] = float(self.aniso_rim)
         elif layers >= 2:
             rule = dict(q=self.q_layered)
         rule.update(user or {})
@@ -134,7 +141,8 @@ class TipPolicy:
     def as_dict(self) -> dict:
         return dict(order=self.order, tip=self.tip, ratio=self.ratio, resolve=self.resolve,
                     max_layers=self.max_layers, q_layered=self.q_layered, rim=self.rim,
-                    rim_ratio=self.rim_ratio, rim_resolve=self.rim_resolve, q_rim=self.q_rim)
+                    rim_ratio=self.rim_ratio, rim_resolve=self.rim_resolve, q_rim=self.q_rim,
+                    aniso_rim=self.aniso_rim)
 
     @classmethod
     def parse(cls, value) -> "TipPolicy":

@@ -31,8 +31,9 @@ def march(make, x_start, p_start, p_target, first_step, max_step, options: Solve
 
     Secant predictor (through ``x_prev`` at ``p_prev`` for the first step, if
     given), rescaled to the rest volume; the step doubles after a success (up
-    to ``max_step``) and is halved after a failure, down to
-    ``min_step_fraction`` of the first, where the continuation gives up.
+    to ``max_step``) and the step taken is halved after a failure, down to
+    ``min_step_fraction`` of the first, where the continuation gives up (at
+    once when there is no distance to continue over: start = target).
     Waypoints (every step short of p_target, and p_target itself when
     ``final`` is False) are converged only to WAYPOINT_TOL: they are starting
     points, not results.  The returned result counts the work of every solve.
@@ -83,7 +84,15 @@ def march(make, x_start, p_start, p_target, first_step, max_step, options: Solve
                     return total
                 step = min(2.0 * step, max_step)
             else:
-                step *= 0.5
+                taken = abs(p_k - par)
+                if taken == 0.0:
+                    # no distance to continue over (a re-solve at the start's own
+                    # parameter, on another mesh or rule): a retry would repeat it
+                    total.reason = f"{res.reason} (re-solve at {label} = {par:.6g})"
+                    return total
+                # halve the step actually taken (it may have been cut at the
+                # target: halving the nominal step would repeat the same solve)
+                step = 0.5 * min(step, taken)
                 if step < min_step:
                     total.reason = (f"{res.reason} (continuation in {label} stalled at "
                                     f"{par:.6g}; no steady state found at {p_k:.6g})")

@@ -8,7 +8,8 @@ normal velocity) that closes the system
 
 Newton steps are solved by right-preconditioned GMRES with Jacobian-vector
 products by finite differences of R (one matrix-free single-layer product
-each, with the cheaper ``JACOBIAN_RULE`` for the shape derivative) and a dense
+each, with the cheaper ``JACOBIAN_RULE`` for the shape derivative, or the
+residual's own rule once Newton slows down with ``slow_newton``) and a dense
 preconditioner P = Ca E - A K / 8pi, K the exact (complex-step) membrane
 stiffness.  P misses only the shape derivative of the Stokes operator, so
 GMRES needs few iterations.  A backtracking line search on |R| globalises.
@@ -50,6 +51,18 @@ PLAN_FROZEN_RESIDUAL = 1e-4
 # uniform normal velocity means the discretisation leaks volume
 MULTIPLIER_FACTOR = 100.0
 FD_EPS = 1e-7                   # relative finite-difference step of J v
+# the shape derivative of the Jacobian products can switch from JACOBIAN_RULE
+# to the residual's own rule once a full Newton step (no backtracking) reduced
+# max|u| by less than the factor ``SolverOptions.slow_newton``: the cheap rule
+# misses the shape derivative on the stretched elements of pointed tips, and
+# Newton then converges linearly with a factor near 1 (measured: C = 1,
+# Ca = 6, 4 tip rings, a residual rule with anisotropic pieces: 3.8e-5,
+# 3.5e-5, 3.0e-5, 2.3e-5, ... until it counted as stagnated; with the switch
+# 3.5e-5 -> 2.1e-8 in one step; C = 0.1, Ca 2.875 -> 3, where the dataset's
+# branch stalled: converged in 6 steps, 186 s).  Off by default until the
+# dataset is regenerated with it (it changes which solves fail, not the
+# states); RESCUE_SLOW_NEWTON is the measured setting.
+RESCUE_SLOW_NEWTON = 0.5
 # residual to which intermediate continuation states (waypoints) are solved
 WAYPOINT_TOL = 1e-4
 
@@ -62,7 +75,10 @@ class SolverOptions:
     continuation in Ca takes steps of at most ``ca_step`` and gives up when
     its step falls below ``min_step_fraction`` of the first; from the sphere
     (above ``direct_ca``) it climbs on a membrane pre-stretched by
-    ``prestretch`` and then releases it."""
+    ``prestretch`` and then releases it.  ``slow_newton`` > 0: once a full
+    Newton step reduces max|u| by less than this factor, the Jacobian takes
+    the shape derivative with the residual's rule instead of the cheap one
+    (0: never; RESCUE_SLOW_NEWTON = 0.5 rescues the pointed ends)."""
 
     tol: float = 1e-6
     vol_tol: float = 1e-6
@@ -72,11 +88,13 @@ class SolverOptions:
     prestretch: float = 1.1
     direct_ca: float = 0.02
     min_step_fraction: float = 1.0 / 64.0
+    slow_newton: float = 0.0
 
     # (low, high) of each field, both inclusive
     _BOUNDS = dict(tol=(1e-13, 1e-2), vol_tol=(1e-13, 1e-2), max_newton=(1, 200),
                    gmres_tol=(1e-10, 0.5), ca_step=(1e-6, 100.0), prestretch=(1.0, 2.0),
-                   direct_ca=(0.0, 100.0), min_step_fraction=(1e-9, 1.0))
+                   direct_ca=(0.0, 100.0), min_step_fraction=(1e-9, 1.0),
+                   slow_newton=(0.0, 1.0))
 
     def __post_init__(self):
         for f in fields(self):
@@ -151,6 +169,8 @@ class Newton:
         self.n_gmres = 0
         self._last_gmres = 0
         self.history: list = []
+        self.exact_shape_derivative = False
+        self._last_alpha = 0.0
 
     # packing -------------------------------------------------------------
     def pack(self, x, m):
@@ -324,18 +344,24 @@ class Newton:
                 info["A"] = single_layer_matrix(self.mesh, x, plan)
             if lu is None or self._last_gmres > PRECONDITIONER_REFRESH_GMRES:
                 lu = self.preconditioner(x, info["A"], info["nu"])
-            cheap = plan_single_layer(self.mesh, x, JACOBIAN_RULE)
-            dz = self.krylov_step(self.jacobian_action(z, info, cheap), lu, R)
             h = self.history
+            if (self.opt.slow_newton > 0.0 and self._last_alpha == 1.0
+                    and h[-1] > self.opt.slow_newton * h[-2]):
+                self.exact_shape_derivative = True
+            shape_plan = plan if self.exact_shape_derivative else plan_single_layer(
+                self.mesh, x, JACOBIAN_RULE)
+            dz = self.krylov_step(self.jacobian_action(z, info, shape_plan), lu, R)
             final = len(h) >= 2 and h[-1] ** 2 / h[-2] < 0.5 * self.opt.tol
             step = self.line_search(z, dz, np.linalg.norm(R), plan, plan_x, final)
             if step is None:
                 reason = "line search failed (no descent: no steady state nearby?)"
                 break
             z, R, info, plan, plan_x, alpha = step
+            self._last_alpha = alpha
             if self.verbose:
                 print(f"    gmres its={self._last_gmres} alpha={alpha:g} "
-                      f"|dz|={np.abs(dz).max():.2e}")
+                      f"|dz|={np.abs(dz).max():.2e}"
+                      + (" (exact shape derivative)" if self.exact_shape_derivative else ""))
         x, m = self.unpack(z)
         if info is None:
             umax = verr = np.nan
