@@ -71,6 +71,8 @@ def edit_meta(src, dst, **changes):
     (["--Ca", "1", "--tol", "1e9"], "tol = 1000000000.0 is outside"),
     (["--Ca", "1", "--tol", "0"], "tol must be > 0"),
     (["--Ca", "1", "--tol", "-1"], "tol must be > 0"),
+    (["--Ca", "1", "--slow-newton", "2"], "slow_newton = 2.0 is outside [0, 1]"),
+    (["--Ca", "1", "--slow-newton", "-0.5"], "slow-newton must be >= 0"),
     (["--Ca", "1", "--from", "/nonexistent.npz"], "no such file"),
 ])
 def test_solve_bad_arguments(capsys, argv, match):

@@ -31,8 +31,8 @@ def table():
 
 # the solves of the study that did not converge (book/validation.md), all "Newton
 # stagnated" from the dataset's state on another mesh: one strip at the end of C = 0.1
-# (two strips converge), order 12 and one strip at the pointed end of C = 1, where the
-# dataset's shape can lie outside another mesh's Newton basin (studies/tip_convergence.py)
+# (two strips converge), order 12 and one strip at the pointed end of C = 1 (probably the
+# cheap Newton Jacobian there, which SolverOptions.slow_newton addresses; not re-run with it)
 KNOWN_FAILURES = {(RIM1, "skalak", 0.1, 2.875), (ORDER12, "skalak", 1.0, 6.0),
                   (RIM1, "skalak", 1.0, 6.0)}
 
