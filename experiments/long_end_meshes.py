@@ -25,7 +25,7 @@ import numpy as np
 import capscale
 import capscale.solver.geometry as geometry
 from capscale.solver.geometry import Resolution
-from capscale.solver.interpolation import element_point, locate, packed_fields
+from capscale.solver.interpolation import project_onto
 from capscale.solver.steady import Problem
 from capscale.solver.stokes import plan_single_layer, single_layer_apply, single_layer_matrix
 
@@ -61,16 +61,6 @@ def prototype_elements(sides, cuts):
     return elements
 
 
-def project(old, x_old, new):
-    """The old surface interpolant at the new mesh's material points."""
-    xe, F = old.gather(x_old), packed_fields(old, old.X)
-    x = np.empty_like(new.X)
-    for i, P in enumerate(new.X):
-        e, s, t = locate(old, F, P)
-        x[i] = element_point(old, xe[e], s, t)
-    return np.where(new.fixed, 0.0, x)
-
-
 def main():
     import sys
     sys.path.insert(0, "studies")
@@ -88,7 +78,7 @@ def main():
             res = Resolution(10, 1, 4.0, 1.0, len(sides) - 1, 0.2)
             prob = Problem.make(st.law, st.C, st.Ca, res)
             mesh = prob.mesh
-            x = project(old, st.x, mesh)
+            x = project_onto(old, st.x, mesh)
             f = prob.traction(x)
             u_ref = single_layer_apply(mesh, x, f, plan_single_layer(mesh, x, **REFERENCE))
             xe = mesh.gather(x)

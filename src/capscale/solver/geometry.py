@@ -61,26 +61,19 @@ class Resolution:
     rim_ratio: float = 0.25
 
     def __post_init__(self):
-        if not (isinstance(self.order, (int, np.integer)) and 4 <= self.order <= 40):
-            raise ValueError(f"resolution order must be an integer in [4, 40], got {self.order!r}")
-        if not (isinstance(self.nsub, (int, np.integer)) and 1 <= self.nsub <= 6):
-            raise ValueError(f"resolution nsub must be an integer in [1, 6], got {self.nsub!r}")
-        if not (np.isfinite(self.tip) and 1.0 <= self.tip <= 20.0):
-            raise ValueError(f"resolution tip factor must be in [1, 20], got {self.tip!r}")
-        if not (np.isfinite(self.grade) and 1.0 <= self.grade <= 50.0):
-            raise ValueError(f"resolution grade must be in [1, 50], got {self.grade!r}")
+        for label, v, lo, hi, integer in (
+                ("order", self.order, 4, 40, True), ("nsub", self.nsub, 1, 6, True),
+                ("tip factor", self.tip, 1, 20, False), ("grade", self.grade, 1, 50, False),
+                ("layers", self.layers, 0, 8, True), ("ratio", self.ratio, 0.01, 0.9, False),
+                ("rim", self.rim, 0, 6, True), ("rim_ratio", self.rim_ratio, 0.01, 0.9, False)):
+            ok = isinstance(v, (int, np.integer)) if integer else np.isfinite(v)
+            if not (ok and lo <= v <= hi):
+                kind = "an integer in" if integer else "in"
+                raise ValueError(f"resolution {label} must be {kind} [{lo:g}, {hi:g}], got {v!r}")
         if self.grade != 1.0 and self.nsub < 2:
             raise ValueError("a graded resolution needs nsub >= 2")
-        if not (isinstance(self.layers, (int, np.integer)) and 0 <= self.layers <= 8):
-            raise ValueError(f"resolution layers must be an integer in [0, 8], got {self.layers!r}")
-        if not (np.isfinite(self.ratio) and 0.01 <= self.ratio <= 0.9):
-            raise ValueError(f"resolution ratio must be in [0.01, 0.9], got {self.ratio!r}")
         if self.layers and (self.nsub != 1 or self.grade != 1.0):
             raise ValueError("tip layers need nsub = 1 and grade = 1")
-        if not (isinstance(self.rim, (int, np.integer)) and 0 <= self.rim <= 6):
-            raise ValueError(f"resolution rim must be an integer in [0, 6], got {self.rim!r}")
-        if not (np.isfinite(self.rim_ratio) and 0.01 <= self.rim_ratio <= 0.9):
-            raise ValueError(f"resolution rim_ratio must be in [0.01, 0.9], got {self.rim_ratio!r}")
         if self.rim and (self.nsub != 1 or self.grade != 1.0):
             raise ValueError("rim strips need nsub = 1 and grade = 1")
 

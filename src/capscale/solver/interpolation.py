@@ -55,15 +55,22 @@ def resample(state, resolution) -> np.ndarray:
     reference interpolant by projection."""
     old = state.mesh
     new = build_mesh(resolution)
-    Xo = old.gather(state.x)
+    if not old.resolution.same_elements(new.resolution):
+        return project_onto(old, state.x, new)
+    L = lagrange_matrix(old.xi, new.xi)
+    xe = np.einsum("pk,ql,eklc->epqc", L, L, old.gather(state.x))
     out = np.empty_like(new.X)
-    if old.resolution.same_elements(new.resolution):
-        L = lagrange_matrix(old.xi, new.xi)
-        xe = np.einsum("pk,ql,eklc->epqc", L, L, Xo)
-        out[new.conn.ravel()] = xe.reshape(-1, 3)
-        return np.where(new.fixed, 0.0, out)
-    F = packed_fields(old, old.X)
+    out[new.conn.ravel()] = xe.reshape(-1, 3)
+    return np.where(new.fixed, 0.0, out)
+
+
+def project_onto(old: OctantMesh, x: np.ndarray, new: OctantMesh) -> np.ndarray:
+    """The surface interpolant of positions ``x`` on mesh ``old`` at the
+    material points of mesh ``new``, each located on the old reference
+    interpolant by projection (any two meshes of the sphere)."""
+    xe, F = old.gather(x), packed_fields(old, old.X)
+    out = np.empty_like(new.X)
     for i, P in enumerate(new.X):
         e, s, t = locate(old, F, P)
-        out[i] = element_point(old, Xo[e], s, t)
+        out[i] = element_point(old, xe[e], s, t)
     return np.where(new.fixed, 0.0, out)
