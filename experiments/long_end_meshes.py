@@ -18,7 +18,6 @@ Measured on C = 1, Ca = 6 (largest error over G a at q = 25): the dataset's
 mesh 6.4e-4; cut along x 6.4e-4; two more outer rings 2.9e-4; both 2.9e-4.
 """
 import argparse
-import time
 
 import numpy as np
 
@@ -27,7 +26,6 @@ import capscale.solver.geometry as geometry
 from capscale.solver.geometry import Resolution
 from capscale.solver.interpolation import project_onto
 from capscale.solver.steady import Problem
-from capscale.solver.stokes import plan_single_layer, single_layer_apply, single_layer_matrix
 
 RINGS = [1.0, 0.2, 0.04, 0.008, 0.0016]               # the policy's 4 rings at ratio 0.2
 MORE_RINGS = [1.0, 0.6, 0.35, 0.2, 0.04, 0.008, 0.0016]
@@ -64,7 +62,7 @@ def prototype_elements(sides, cuts):
 def main():
     import sys
     sys.path.insert(0, "studies")
-    from quadrature_study import REFERENCE
+    from quadrature_study import shape_velocity_errors
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("state")
@@ -79,22 +77,15 @@ def main():
             prob = Problem.make(st.law, st.C, st.Ca, res)
             mesh = prob.mesh
             x = project_onto(old, st.x, mesh)
-            f = prob.traction(x)
-            u_ref = single_layer_apply(mesh, x, f, plan_single_layer(mesh, x, **REFERENCE))
             xe = mesh.gather(x)
             longest = max(np.ptp(xe[e, ..., 0]) for e in range(mesh.n_elements))
             print(f"{name}: {mesh.n_elements} elements, {mesh.n_nodes} nodes, longest element "
                   f"{longest:.2f} in x", flush=True)
-            for rule in RULES:
-                plan = plan_single_layer(mesh, x, **rule)
-                e = np.abs(single_layer_apply(mesh, x, f, plan) - u_ref).max(axis=1)
-                e /= 8 * np.pi * st.Ca
-                single_layer_matrix(mesh, x, plan)
-                t0 = time.perf_counter()
-                single_layer_matrix(mesh, x, plan)
-                print(f"  {rule}: max {e.max():.1e} at {x[e.argmax()].round(3)}, median "
-                      f"{np.median(e):.1e}, assembly {time.perf_counter() - t0:.1f} s",
-                      flush=True)
+            errors = shape_velocity_errors(prob, x, {str(r): r for r in RULES}, check=None,
+                                           worst_pair=False)
+            for rule, e in errors.items():
+                print(f"  {rule}: max {e['max']:.1e} at {e['at']}, median {e['median']:.1e}, "
+                      f"assembly {e['assembly_s']:.1f} s", flush=True)
     finally:
         geometry._element_parameters = original
 

@@ -99,7 +99,14 @@ def velocity_errors(st, rules: dict, reference: dict = REFERENCE, check: dict | 
     dict of QuadratureRule fields; None: the rule the state was solved with)
     against ``reference``, and of ``reference`` against ``check``."""
     prob = Problem.make(st.law, st.C, st.Ca, st.resolution, st.quadrature)
-    x, f = st.x, prob.traction(st.x)
+    return shape_velocity_errors(prob, st.x, rules, reference, check, worst_pair)
+
+
+def shape_velocity_errors(prob, x, rules: dict, reference: dict = REFERENCE,
+                          check: dict | None = CHECK, worst_pair: bool = True) -> dict:
+    """:func:`velocity_errors` for the shape ``x`` of the problem ``prob``
+    (None in ``rules``: the problem's own rule)."""
+    f = prob.traction(x)
     ref_plan = plan_single_layer(prob.mesh, x, **reference)
     u_ref = single_layer_apply(prob.mesh, x, f, ref_plan) / (8 * np.pi)
     out = {}
@@ -109,7 +116,7 @@ def velocity_errors(st, rules: dict, reference: dict = REFERENCE, check: dict | 
     for name, rule in todo.items():
         plan = _plan(prob, x, rule)
         e = np.abs(single_layer_apply(prob.mesh, x, f, plan) / (8 * np.pi) - u_ref)
-        e = e.max(axis=1) / st.Ca
+        e = e.max(axis=1) / prob.Ca
         i = int(e.argmax())
         single_layer_matrix(prob.mesh, x, plan)          # compiled, warm
         t = time.perf_counter()

@@ -4,7 +4,8 @@
         data/states/skalak_C0.1/Ca_1.50000.npz data/states/skalak_C0/Ca_0.75000.npz
 
 Each dataset state is solved on two rim strips (``auto:10,rim=2``, whose
-policy rule since 0.3.0 is polar order 25 with anisotropic pieces), then the
+policy rule is polar order 25 with anisotropic pieces: ``q_rim``,
+``aniso_rim``), then the
 single-layer velocity of its membrane load is evaluated with several rules
 and compared with the reference rule of studies/quadrature_study.py.  Prints,
 per rule, the largest and the median nodal error over G a and one assembly's
