@@ -110,6 +110,51 @@ def _cmd_solve(args) -> int:
     return EXIT_OK
 
 
+def _cmd_evolve(args) -> int:
+    from .solver.dynamics import evolve
+    from .solver.state import State
+
+    out = check_output(args.out, "--out", (".parquet",))
+    final = check_output(args.final, "--final", (".npz",))
+    if args.vtk_dir is not None:
+        d = Path(args.vtk_dir)
+        if d.exists() and not d.is_dir():
+            raise CLIError(f"--vtk-dir {d}: exists and is not a folder")
+    initial = State.load(args.from_state) if args.from_state else None
+    progress = sys.stderr.isatty() if args.progress is None else args.progress
+    tr = evolve(args.law, args.C, args.Ca, t_end=args.t_end, resolution=args.resolution,
+                initial=initial, n_out=args.n_out, method=args.method, rtol=args.rtol,
+                steady_tol=args.steady_tol, progress=progress)
+    if out:
+        tr.to_parquet(out)
+    if args.vtk_dir is not None:
+        tr.to_vtk(args.vtk_dir, every=args.vtk_every)
+    if final:
+        tr.frame_state(-1).save(final)
+    row = tr.table.iloc[-1]
+    unit = "1/G" if args.Ca > 0 else "mu a/Gs"
+    summary = dict(status=tr.stats["status"], t=float(row["Gt"] if args.Ca > 0 else row["t"]),
+                   unit=unit, Lc=float(row["Lc"]), Sc=float(row["Sc"]), Wc=float(row["Wc"]),
+                   D=float(row["D"]), residual=float(row["residual"]),
+                   volume_ratio=float(row["volume_ratio"]), **{
+                       k: tr.stats[k] for k in ("steps", "nfev", "njev", "refinements")},
+                   wall_time=round(float(tr.stats["wall_time"]), 2), method=tr.method)
+    if args.json:
+        print(_json(summary))
+    else:
+        print(f"evolved: {args.law} C={tr.C:g} Ca={tr.Ca:g} to t={summary['t']:.4g} {unit} "
+              f"({summary['status']}) Lc={summary['Lc']:.6f} Sc={summary['Sc']:.6f} "
+              f"Wc={summary['Wc']:.6f} D={summary['D']:.5f} max|dx/dt|={summary['residual']:.2e} "
+              f"V/V0={summary['volume_ratio']:.7f} steps={summary['steps']} "
+              f"rates={summary['nfev']} jacobians={summary['njev']} "
+              f"time={summary['wall_time']:.1f}s")
+    failed = tr.stats["status"].startswith(("integrator failed", "inadmissible", "non-finite"))
+    if failed:
+        print(f"capscale: error: evolve stopped: {tr.stats['status']}", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
+
+
 def _cmd_measure(args) -> int:
     from .analysis.measure import measure
 
@@ -245,6 +290,38 @@ def build_parser() -> argparse.ArgumentParser:
                    help="show a progress bar of the continuation (default: on a terminal)")
     s.add_argument("--no-progress", dest="progress", action="store_false")
     s.set_defaults(func=_cmd_solve)
+
+    e = sub.add_parser("evolve", help="time evolution dx/dt = u(x): start-up or relaxation")
+    e.add_argument("--law", default="skalak", help="skalak or neo-hookean (nh)")
+    e.add_argument("--C", type=_number("C", -0.5), default=1.0,
+                   help="Skalak hardness C >= -0.5 (ignored for neo-Hookean)")
+    e.add_argument("--Ca", type=_number("Ca", 0.0), required=True,
+                   help="capillary number mu G a / Gs; 0: the flow is off (relaxation)")
+    e.add_argument("--t-end", type=_positive_float("t-end"), required=True,
+                   help="final time, in units 1/G (Ca > 0) or mu a/Gs (Ca = 0)")
+    e.add_argument("--from", dest="from_state", default=None,
+                   help="start from this state file (default: the rest sphere)")
+    e.add_argument("--resolution", default=None,
+                   help="as for solve; 'auto' (the default) refines the tip rings when "
+                        "the tip sharpens")
+    e.add_argument("--n-out", type=int, default=50, help="equally spaced outputs (50)")
+    e.add_argument("--method", default="BDF",
+                   help="scipy.integrate method: BDF (default), Radau, LSODA (implicit) "
+                        "or RK45, RK23, DOP853 (explicit)")
+    e.add_argument("--rtol", type=_positive_float("rtol"), default=1e-5,
+                   help="relative tolerance of the integrator (1e-5)")
+    e.add_argument("--steady-tol", type=_positive_float("steady-tol"), default=None,
+                   help="stop once max|dx/dt| <= this (units G a): the time to steady state")
+    e.add_argument("--out", default=None, help="time series (parquet)")
+    e.add_argument("--final", default=None, help="write the last frame as a state file (npz)")
+    e.add_argument("--vtk-dir", default=None,
+                   help="write the frames as VTK (.vtu) with a ParaView collection frames.pvd")
+    e.add_argument("--vtk-every", type=int, default=1, help="every n-th frame to VTK")
+    e.add_argument("--json", action="store_true", help="print the summary as JSON")
+    e.add_argument("--progress", dest="progress", action="store_true", default=None,
+                   help="show a progress bar (default: on a terminal)")
+    e.add_argument("--no-progress", dest="progress", action="store_false")
+    e.set_defaults(func=_cmd_evolve)
 
     m = sub.add_parser("measure", help="measure a steady state file")
     m.add_argument("state", help="state file (npz) written by `capscale solve --out`")

@@ -36,7 +36,32 @@ def test_demo_solves_and_prints(tmp_path, capsys):
     assert "capscale demo" in text and "converged" in text and out.exists()
 
 
+def test_evolve_writes_series_snapshots_and_final_state(tmp_path, capsys):
+    import pandas as pd
+
+    import capscale
+
+    series, final, vtk = tmp_path / "s.parquet", tmp_path / "f.npz", tmp_path / "vtk"
+    rc = main(["evolve", "--C", "1", "--Ca", "0.5", "--t-end", "0.05", "--n-out", "2",
+               "--resolution", "4", "--out", str(series), "--final", str(final),
+               "--vtk-dir", str(vtk), "--json"])
+    assert rc == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["status"] == "t_end reached" and s["unit"] == "1/G" and s["Lc"] > 1.0
+    d = pd.read_parquet(series)
+    assert list(d["Gt"]) == pytest.approx([0.0, 0.025, 0.05])
+    for col in ("t", "Lc", "Sc", "Wc", "D", "area_ratio", "tau_max", "residual", "law", "C",
+                "Ca", "version", "method"):
+        assert col in d.columns
+    assert capscale.load(final).Ca == 0.5
+    assert sorted(p.name for p in vtk.iterdir()) == [
+        "frame_0000.vtu", "frame_0001.vtu", "frame_0002.vtu", "frames.pvd"]
+
+
 @pytest.mark.parametrize("argv", [
+    ["evolve", "--Ca", "1", "--t-end", "-1"],
+    ["evolve", "--Ca", "1", "--t-end", "1", "--method", "Euler", "--resolution", "4"],
+    ["evolve", "--Ca", "1", "--t-end", "1", "--out", "x.csv"],
     ["solve", "--C", "-2", "--Ca", "1", "--resolution", "6"],
     ["solve", "--Ca", "1", "--resolution", "auto:x"],
     ["solve", "--Ca", "abc"],

@@ -129,6 +129,54 @@ def small_deformation_slope(law: str, C: float = 0.0) -> float:
     return 1.25 * (3.0 + 1.0 / K)
 
 
+# The l = 2 shape modes of a spherical capsule at lambda = 1 (no flow).  A
+# displacement xi = a Y n + b grad_s Y (Y a degree-2 surface harmonic) of a
+# linear membrane (shear modulus 1, area modulus K, no pre-tension) loads the
+# fluid with q = Q_n Y n + Q_t grad_s Y, (Q_n, Q_t) = KMEM (a, b); the
+# single layer of an equal-viscosity sphere answers (Lamb's solution inside and
+# outside, continuous velocity, stress jump -q) with the surface velocity
+# (U_n, U_t) = M (Q_n, Q_t), M = [[4, 6], [1, 5]] / 35 (units Gs, mu, a).  The
+# same matrices with the extensional forcing (1, 1/2) of u_inf . give the
+# first-order slope (5/4)(3 + 1/K) of small_deformation_slope: the check of
+# the derivation (tests/unit/test_predictions.py).
+STOKES_L2 = np.array([[4.0, 6.0], [1.0, 5.0]]) / 35.0
+
+
+def membrane_l2(K: float) -> np.ndarray:
+    """d(Q_n, Q_t)/d(a, b) for the degree-2 modes of a linear membrane on the
+    unit sphere (shear modulus 1, area modulus K): tr(tau) = 2K(2a - 6b),
+    q_n = -tr(tau), q_t = div_s(tau) = [(K - 1)(2a - 6b) + 2(a - 5b)] grad_s Y."""
+    return np.array([[-4.0 * K, 12.0 * K], [2.0 * K, -6.0 * K - 4.0]])
+
+
+def relaxation_matrix(law: str, C: float = 0.0) -> np.ndarray:
+    """d(a, b)/dt = R (a, b) for the l = 2 modes after the flow stops, time in
+    mu a/Gs: R = STOKES_L2 . membrane_l2(K), K the small-strain area modulus."""
+    from ..solver.laws import get_law
+
+    return STOKES_L2 @ membrane_l2(get_law(law).area_modulus(C))
+
+
+def relaxation_rates(law: str, C: float = 0.0) -> tuple[float, float]:
+    """The two decay rates (fast, slow), in Gs/(mu a), of the l = 2 shape
+    modes of a spherical capsule with equal viscosities:
+    [(11K + 10) +- sqrt(121K^2 - 4K + 100)] / 35.  For K = 3 (Skalak C = 1,
+    neo-Hookean) 2.2088 and 0.24836."""
+    ev = np.sort(-np.linalg.eigvals(relaxation_matrix(law, C)).real)
+    return float(ev[1]), float(ev[0])
+
+
+def small_deformation_relaxation(law: str, C: float, Ca: float, t) -> np.ndarray:
+    """(Lc - 1)(t) after the flow stops, linear theory, starting from the
+    first-order steady state at Ca (a, b) = Ca (5(3K + 1)/(4K), 5/4): at the
+    tip Y = 1 and grad_s Y = 0, so Lc - 1 = a."""
+    from scipy.linalg import expm
+
+    R = relaxation_matrix(law, C)
+    ab0 = -np.linalg.solve(R, np.array([1.0, 0.5])) * Ca
+    return np.array([(expm(R * float(tt)) @ ab0)[0] for tt in np.atleast_1d(t)])
+
+
 # -- the exact Skalak expressions behind the leading terms -------------------
 def spindle_exact(L, C):
     """tau_L, tau_W (eq. 2.4) and Ca ~ tau_L/L + tau_W/W (eq. 4.5) with the

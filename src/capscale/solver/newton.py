@@ -155,6 +155,20 @@ class SolveResult:
                        history=list(earlier.history) + list(self.history))
 
 
+def elastic_jacobian(prob: Problem, x: np.ndarray, A: np.ndarray) -> np.ndarray:
+    """du/dx without the shape derivative of the Stokes operator,
+    Ca E - A K / 8pi, on the free coordinates (K the exact membrane
+    stiffness; A the single-layer matrix at x)."""
+    K = membrane_stiffness(prob.mesh, prob.ref, x, prob.law, prob.C)
+    fr = prob.mesh.free.ravel()
+    # the free rows and columns of A K: one dense BLAS product (K is
+    # element-block dense, ~40 % of 3nn columns per row, so a sparse
+    # product is slower)
+    J = -(A[fr] @ K[:, fr].toarray()) / (8.0 * np.pi)
+    J[np.diag_indices_from(J)] += prob.Ca * np.tile(EXTENSION, prob.mesh.n_nodes)[fr]
+    return J
+
+
 class Newton:
     """One Newton-GMRES solve of R(z) = 0, z = (free coordinates, m)."""
 
@@ -232,14 +246,8 @@ class Newton:
     def preconditioner(self, x, A, nu):
         """LU factors of P = [Ca E - A K/8pi, n; dV/dx, 0] (scaled) on the free
         coordinates."""
-        p = self.p
-        K = membrane_stiffness(self.mesh, p.ref, x, p.law, p.C)
+        J = elastic_jacobian(self.p, x, A)
         fr = self.free
-        # the free rows and columns of A K: one dense BLAS product (K is
-        # element-block dense, ~40 % of 3nn columns per row, so a sparse
-        # product is slower)
-        J = -(A[fr] @ K[:, fr].toarray()) / (8.0 * np.pi)
-        J[np.diag_indices_from(J)] += p.Ca * np.tile(EXTENSION, self.mesh.n_nodes)[fr]
         scale = self.scale
         P = np.zeros((self.nf + 1, self.nf + 1))
         P[:-1, :-1] = J / scale
