@@ -155,6 +155,34 @@ def _cmd_evolve(args) -> int:
     return EXIT_OK
 
 
+def _cmd_stability(args) -> int:
+    from .solver.stability import leading_modes
+    from .solver.state import State
+
+    vtk = check_output(args.vtk, "--vtk", VTK_SUFFIXES)
+    st = State.load(args.state)
+    if not st.converged:
+        raise CLIError(f"{args.state}: the state did not converge ({st.reason}); "
+                       "linear stability needs a steady state")
+    r = leading_modes(st, k=args.k, sigma=args.sigma)
+    if vtk:
+        st.to_vtk(vtk, fields={f"mode_{i}": r.modes[i].real for i in range(len(r.eigenvalues))})
+    out = dict(law=st.law, C=st.C, Ca=st.Ca, resolution=list(st.resolution.as_tuple()),
+               eigenvalues_re=[float(v.real) for v in r.eigenvalues],
+               eigenvalues_im=[float(v.imag) for v in r.eigenvalues],
+               growth_rate_G=r.growth_rate_G, stable=r.stable,
+               eigen_residuals=[float(v) for v in r.residuals], products=r.matvecs)
+    if args.json:
+        print(_json(out))
+    else:
+        print(f"{st.law} C={st.C:g} Ca={st.Ca:g}: {'stable' if r.stable else 'UNSTABLE'}; "
+              f"rightmost {r.rightmost.real:+.5g}{r.rightmost.imag:+.3g}i Gs/(mu a) "
+              f"= {r.growth_rate_G:+.5g} G")
+        for v, e in zip(r.eigenvalues, r.residuals, strict=True):
+            print(f"  {v.real:+.6g} {v.imag:+.3g}i   (|J v - lambda v|/|lambda| = {e:.1e})")
+    return EXIT_OK
+
+
 def _cmd_measure(args) -> int:
     from .analysis.measure import measure
 
@@ -322,6 +350,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="show a progress bar (default: on a terminal)")
     e.add_argument("--no-progress", dest="progress", action="store_false")
     e.set_defaults(func=_cmd_evolve)
+
+    b = sub.add_parser("stability", help="leading eigenvalues of a steady state (octant modes)")
+    b.add_argument("state", help="steady state file (npz)")
+    b.add_argument("--k", type=int, default=6, help="eigenvalues to compute (6)")
+    b.add_argument("--sigma", type=_number("sigma"), default=None,
+                   help="the eigenvalues nearest this value (units Gs/(mu a)) instead of "
+                        "the rightmost")
+    b.add_argument("--vtk", default=None, help="write the state with its modes as point "
+                   "data (mode_0 the least stable) for ParaView (.vtu/.vtk)")
+    b.add_argument("--json", action="store_true")
+    b.set_defaults(func=_cmd_stability)
 
     m = sub.add_parser("measure", help="measure a steady state file")
     m.add_argument("state", help="state file (npz) written by `capscale solve --out`")

@@ -58,7 +58,23 @@ def test_evolve_writes_series_snapshots_and_final_state(tmp_path, capsys):
         "frame_0000.vtu", "frame_0001.vtu", "frame_0002.vtu", "frames.pvd"]
 
 
+def test_stability_prints_json_and_writes_modes(tmp_path, capsys):
+    import meshio
+
+    st, vtk = tmp_path / "st.npz", tmp_path / "modes.vtu"
+    assert main(["solve", "--C", "1", "--Ca", "0.5", "--resolution", "4", "--out", str(st)]) == 0
+    capsys.readouterr()
+    assert main(["stability", str(st), "--k", "3", "--sigma", "0", "--vtk", str(vtk),
+                 "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert len(s["eigenvalues_re"]) == 3 and s["eigenvalues_re"] == sorted(
+        s["eigenvalues_re"], reverse=True)
+    assert s["stable"] == (s["eigenvalues_re"][0] < 0)
+    assert {"mode_0", "mode_1", "mode_2", "displacement"} <= set(meshio.read(vtk).point_data)
+
+
 @pytest.mark.parametrize("argv", [
+    ["stability", "/nonexistent.npz"],
     ["evolve", "--Ca", "1", "--t-end", "-1"],
     ["evolve", "--Ca", "1", "--t-end", "1", "--method", "Euler", "--resolution", "4"],
     ["evolve", "--Ca", "1", "--t-end", "1", "--out", "x.csv"],

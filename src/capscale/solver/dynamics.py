@@ -54,6 +54,8 @@ class Kinematics:
     prob: Problem
     plan_x: np.ndarray | None = None
     plan: object = None
+    volume_relaxation: float = VOLUME_RELAXATION
+    freeze_plan: bool = False       # keep the first plan (linearisation about a state)
     n_rate: int = 0
     n_jacobian: int = 0
     last_multiplier: float = 0.0
@@ -69,7 +71,8 @@ class Kinematics:
         return x.reshape(-1, 3)
 
     def _plan_for(self, x):
-        if self.plan is None or np.abs(x - self.plan_x).max() > PLAN_RENEWAL_MOVE:
+        if self.plan is None or (not self.freeze_plan
+                                 and np.abs(x - self.plan_x).max() > PLAN_RENEWAL_MOVE):
             self.plan, self.plan_x = self.prob.plan(x), x.copy()
         return self.plan
 
@@ -80,7 +83,7 @@ class Kinematics:
         nu = nodal_normals(self.prob.mesh, nrm)
         g = volume_gradient(self.prob.mesh, x).ravel()
         _, vol = area_volume(self.prob.mesh, x)
-        m = -(float(g @ u.ravel()) + VOLUME_RELAXATION * (vol - V0)) / float(g @ nu.ravel())
+        m = -(float(g @ u.ravel()) + self.volume_relaxation * (vol - V0)) / float(g @ nu.ravel())
         self.n_rate += 1
         self.last_multiplier = m
         return u + m * nu, m

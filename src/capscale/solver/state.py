@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .geometry import Resolution, build_mesh, unfold
+from .geometry import IMAGES, Resolution, build_mesh, unfold
 
 STATE_FORMAT = "capscale-state-1"
 
@@ -202,14 +202,23 @@ class State:
                    multiplier=number("multiplier", 0.0, finite=converged),
                    history=[float(h) for h in hist], quadrature=quad)
 
-    def to_vtk(self, path, subdivide: bool = True) -> Path:
+    def to_vtk(self, path, subdivide: bool = True, fields: dict | None = None) -> Path:
         """Export the whole closed surface (all eight octants) for ParaView:
         every spectral element is cut into bilinear quads through its GLL
-        nodes.  Point data: displacement from the reference sphere."""
+        nodes.  Point data: displacement from the reference sphere, and any
+        octant-symmetric nodal vector ``fields`` (name -> (nodes, 3), e.g. a
+        stability mode), mirrored like the positions."""
         import meshio
 
         mesh = self.mesh
-        full, pts, _ = unfold(mesh, self.x)
+        full, pts, index = unfold(mesh, self.x)
+        data = {"displacement": pts - full.X}
+        for name, v in (fields or {}).items():
+            v = np.asarray(v, dtype=float).reshape(mesh.n_nodes, 3)
+            F = np.zeros_like(pts)
+            for s_, R in enumerate(IMAGES):
+                F[index[s_]] = v * R
+            data[name] = F
         n = mesh.n
         quads = []
         for e in range(full.n_elements):
@@ -217,8 +226,7 @@ class State:
             for i in range(n - 1):
                 for j in range(n - 1):
                     quads.append([c[i, j], c[i + 1, j], c[i + 1, j + 1], c[i, j + 1]])
-        m = meshio.Mesh(pts, [("quad", np.array(quads))],
-                        point_data={"displacement": pts - full.X})
+        m = meshio.Mesh(pts, [("quad", np.array(quads))], point_data=data)
         path = Path(path)
         m.write(path)
         return path

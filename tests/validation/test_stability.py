@@ -1,0 +1,51 @@
+"""Validation of the linear stability analysis (solver/stability.py) against
+the linear theory of a spherical capsule, and against the time evolution."""
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import capscale
+from capscale.analysis import predictions as P
+from capscale.solver.dynamics import evolve
+from capscale.solver.problem import Problem
+from capscale.solver.stability import leading_modes
+from capscale.solver.surface import area_volume
+
+
+def test_rest_sphere_spectrum_contains_the_l2_relaxation_rates():
+    """Skalak C = 1 (K = 3) at rest, order 6: the two l = 2 rates of the linear
+    theory, 0.248359 and 2.208784 Gs/(mu a), each appear twice (x^2 - y^2 and
+    y^2 - z^2 are the octant-symmetric l = 2 harmonics); measured to 5
+    digits.  (The rightmost eigenvalues of the unstressed sphere are not
+    these: the slow branch falls like ~0.7/l with the degree l, so they belong
+    to the finest modes the mesh carries.)"""
+    prob = Problem.make("skalak", 1.0, 0.0, 6)
+    x = prob.mesh.X.copy()
+    x *= (4 * np.pi / 3 / area_volume(prob.mesh, x)[1]) ** (1 / 3)
+    fast, slow = P.relaxation_rates("skalak", 1.0)
+    for rate in (slow, fast):
+        r = leading_modes(x, k=4, sigma=-rate, prob=prob)
+        near = np.sort(np.abs(r.eigenvalues.real + rate))[:2]
+        assert np.all(near < 1e-4 * rate), (rate, r.eigenvalues)
+
+
+def test_growth_along_the_least_stable_mode_matches_its_eigenvalue():
+    """Skalak C = 1 at Ca = 0.05, order 6: the membrane is compressed at the
+    top (tau_W^y < 0) and the state has a band of growing modes in the
+    octant-symmetric subspace (measured rightmost +0.791 Gs/(mu a), then
+    +0.704, +0.599, ...).  A perturbation of 1e-7 a along the rightmost mode,
+    evolved in time, grows at that rate (to 3 %)."""
+    st = capscale.solve("skalak", 1.0, 0.05, resolution=6, tol=1e-11)
+    r = leading_modes(st, k=4)
+    lam = r.eigenvalues[0]
+    assert abs(lam.imag) < 1e-9 and lam.real > 0.0 and r.growth_rate_G > 0.0
+    assert np.all(r.eigenvalues.real <= lam.real)
+    mode = r.modes[0].real
+    start = replace(st, x=st.x + 1e-7 * mode)
+    # t_end 0.25 / G = 5 mu a/Gs: growth by e^4
+    tr = evolve("skalak", 1.0, 0.05, t_end=0.25, initial=start, n_out=5, rtol=1e-10,
+                atol=1e-14)
+    amp = np.array([np.abs(x - st.x).max() for _, _, x in tr.frames])
+    rate = np.polyfit(tr.table["t"], np.log(amp), 1)[0]
+    assert rate == pytest.approx(lam.real, rel=0.03), (rate, lam, amp)
