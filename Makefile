@@ -4,7 +4,7 @@ VENV    ?= .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
-.PHONY: install demo test test-slow lint bench reach tip-resolution edge-fit data table convergence convergence-orders convergence-tip reach-table branch-ends mesh-options quadrature figures book clean
+.PHONY: install demo test test-slow lint bench bench-evolve reach tip-resolution edge-fit data table convergence convergence-orders convergence-tip reach-table branch-ends mesh-options quadrature figures book clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -53,6 +53,10 @@ edge-fit: $(STAMP)
 ## bench: single-threaded benchmarks (numbers quoted in notes)
 bench: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python benchmarks/bench_solver.py
+
+## bench-evolve: time to a steady state from the sphere, evolve against solve (one core)
+bench-evolve: $(STAMP)
+	NUMBA_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 $(BIN)/python benchmarks/bench_evolve.py --explicit
 
 ## data: the dataset of steady states (all branches of data/sweep.toml, the
 ## synthetic experiment of data/synthetic.toml and the small-deformation states;
