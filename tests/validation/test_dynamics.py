@@ -24,6 +24,11 @@ def test_start_up_ends_in_the_newton_steady_state():
         assert abs(got[k] / want[k] - 1.0) <= 1e-5, (k, got[k], want[k])
     # on the way the capsule only elongates (no overshoot at this Ca)
     assert np.all(np.diff(tr.table["Lc"]) > -1e-9)
+    # the end frame is a steady state for the solver: Newton from it stays put
+    end = tr.frame_state(-1)
+    assert end.converged
+    again = capscale.solve("skalak", 1.0, 0.5, resolution=6, initial=end)
+    assert again.converged and np.abs(again.x - end.x).max() < 1e-5
 
 
 def _late_rate(C, Ca, order):

@@ -115,14 +115,22 @@ class Trajectory:
     version: str = __version__
 
     def frame_state(self, i: int):
-        """Frame i as a :class:`~capscale.solver.state.State` (for VTK export)."""
+        """Frame i as a :class:`~capscale.solver.state.State` (for VTK export,
+        or as a start for ``solve``).  It counts as converged when it meets the
+        steady solver's default tolerances (max|dx/dt| and |V/V0 - 1| <= 1e-6),
+        as a Newton state would."""
+        from .newton import SolverOptions
         from .state import State
 
         t, res, x = self.frames[i]
         row = self.table.iloc[i]
-        return State(self.law, self.C, self.Ca, res, x, converged=False,
-                     reason=f"snapshot at t = {t:g} mu a/Gs", residual=float(row["residual"]),
-                     volume_error=float(abs(row["volume_ratio"] - 1.0)), iterations=0,
+        opt = SolverOptions()
+        verr = float(abs(row["volume_ratio"] - 1.0))
+        steady = bool(row["residual"] <= opt.tol and verr <= opt.vol_tol)
+        return State(self.law, self.C, self.Ca, res, x, converged=steady,
+                     reason=f"evolved to t = {t:g} mu a/Gs"
+                            + ("; max|dx/dt| within the steady tolerance" if steady else ""),
+                     residual=float(row["residual"]), volume_error=verr, iterations=0,
                      linear_iterations=0, wall_time=0.0, version=self.version)
 
     def provenance(self) -> dict:
