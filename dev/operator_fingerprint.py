@@ -22,7 +22,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 STATES = ("data/states/skalak_C1/Ca_1.00000.npz", "data/states/skalak_C5/Ca_5.25000.npz",
-          "data/states/neo-hookean/Ca_0.41000.npz")
+          "data/states/neo-hookean/Ca_0.40000.npz")
 
 
 def fingerprint(path) -> dict:

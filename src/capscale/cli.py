@@ -278,6 +278,21 @@ def _cmd_identify(args) -> int:
     return 0 if res.identifiable else 3
 
 
+def _add_capsule(p, ca_help: str):
+    """--law, --C and --Ca, shared by the commands that set up a capsule."""
+    p.add_argument("--law", default="skalak", help="skalak or neo-hookean (nh)")
+    p.add_argument("--C", type=_number("C", -0.5), default=1.0,
+                   help="Skalak hardness C >= -0.5 (ignored for neo-Hookean)")
+    p.add_argument("--Ca", type=_number("Ca", 0.0), required=True, help=ca_help)
+
+
+def _add_progress(p, help_text: str | None = None):
+    """--progress / --no-progress (default None: on a terminal)."""
+    p.add_argument("--progress", dest="progress", action="store_true", default=None,
+                   help=help_text)
+    p.add_argument("--no-progress", dest="progress", action="store_false")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="capscale", description=__doc__, epilog=EPILOG,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -285,11 +300,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
 
     s = sub.add_parser("solve", help="find a steady state")
-    s.add_argument("--law", default="skalak", help="skalak or neo-hookean (nh)")
-    s.add_argument("--C", type=_number("C", -0.5), default=1.0,
-                   help="Skalak hardness C >= -0.5 (ignored for neo-Hookean)")
-    s.add_argument("--Ca", type=_number("Ca", 0.0), required=True,
-                   help="capillary number mu G a / Gs")
+    _add_capsule(s, "capillary number mu G a / Gs")
     s.add_argument("--resolution", default=None,
                    help="'auto' (the default: tip layers chosen from the tip curvature; "
                         "'auto:order[,resolve[,q]]' tunes it, field=value entries too, "
@@ -314,17 +325,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write the converged surface for ParaView (.vtu/.vtk)")
     s.add_argument("--json", action="store_true", help="print the summary as JSON")
     s.add_argument("-v", "--verbose", action="store_true", help="print Newton progress")
-    s.add_argument("--progress", dest="progress", action="store_true", default=None,
-                   help="show a progress bar of the continuation (default: on a terminal)")
-    s.add_argument("--no-progress", dest="progress", action="store_false")
+    _add_progress(s, "show a progress bar of the continuation (default: on a terminal)")
     s.set_defaults(func=_cmd_solve)
 
     e = sub.add_parser("evolve", help="time evolution dx/dt = u(x): start-up or relaxation")
-    e.add_argument("--law", default="skalak", help="skalak or neo-hookean (nh)")
-    e.add_argument("--C", type=_number("C", -0.5), default=1.0,
-                   help="Skalak hardness C >= -0.5 (ignored for neo-Hookean)")
-    e.add_argument("--Ca", type=_number("Ca", 0.0), required=True,
-                   help="capillary number mu G a / Gs; 0: the flow is off (relaxation)")
+    _add_capsule(e, "capillary number mu G a / Gs; 0: the flow is off (relaxation)")
     e.add_argument("--t-end", type=_positive_float("t-end"), required=True,
                    help="final time, in units 1/G (Ca > 0) or mu a/Gs (Ca = 0)")
     e.add_argument("--from", dest="from_state", default=None,
@@ -346,9 +351,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write the frames as VTK (.vtu) with a ParaView collection frames.pvd")
     e.add_argument("--vtk-every", type=int, default=1, help="every n-th frame to VTK")
     e.add_argument("--json", action="store_true", help="print the summary as JSON")
-    e.add_argument("--progress", dest="progress", action="store_true", default=None,
-                   help="show a progress bar (default: on a terminal)")
-    e.add_argument("--no-progress", dest="progress", action="store_false")
+    _add_progress(e, "show a progress bar (default: on a terminal)")
     e.set_defaults(func=_cmd_evolve)
 
     b = sub.add_parser("stability", help="leading eigenvalues of a steady state (octant modes)")
@@ -384,8 +387,7 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--only", nargs="+", default=None, help="run only these branch names")
     w.add_argument("--retry-failed", action="store_true",
                    help="retry Ca values recorded as failures")
-    w.add_argument("--progress", dest="progress", action="store_true", default=None)
-    w.add_argument("--no-progress", dest="progress", action="store_false")
+    _add_progress(w)
     w.set_defaults(func=_cmd_sweep)
 
     t = sub.add_parser("table", help="measure the states of a sweep into one parquet table")
@@ -395,8 +397,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--skip-bad", action="store_true",
                    help="leave out (and list) states that cannot be measured, instead of "
                    "stopping at the first")
-    t.add_argument("--progress", dest="progress", action="store_true", default=None)
-    t.add_argument("--no-progress", dest="progress", action="store_false")
+    _add_progress(t)
     t.set_defaults(func=_cmd_table)
 
     f = sub.add_parser("figures", help="draw the paper's figures from the dataset")

@@ -109,7 +109,6 @@ class Trajectory:
     method: str
     rtol: float
     table: "pandas.DataFrame"  # noqa: F821
-    times: np.ndarray
     frames: list = field(default_factory=list)   # (t, resolution, x) at each output
     stats: dict = field(default_factory=dict)
     version: str = __version__
@@ -368,5 +367,5 @@ def evolve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, t_end: float = 
             bar.close()
         run.close()
     run.stats["wall_time"] = _time.perf_counter() - t0
-    return Trajectory(law, C, float(Ca), method, float(rtol), pd.DataFrame(rows),
-                      np.array([f[0] for f in frames]), frames, run.stats)
+    return Trajectory(law, C, float(Ca), method, float(rtol), pd.DataFrame(rows), frames,
+                      run.stats)
