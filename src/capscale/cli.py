@@ -88,9 +88,11 @@ def _cmd_solve(args) -> int:
     vtk = check_output(args.vtk, "--vtk", VTK_SUFFIXES)
     initial = State.load(args.from_state) if args.from_state else None
     progress = sys.stderr.isatty() if args.progress is None else args.progress
+    if args.continuation == "arclength" and initial is None:
+        raise CLIError("--continuation arclength follows the branch from a state: give --from")
     st = solve(args.law, args.C, args.Ca, resolution=args.resolution, initial=initial,
                tol=args.tol, slow_newton=args.slow_newton, verbose=args.verbose,
-               progress=progress)
+               progress=progress, continuation=args.continuation)
     if st.converged:
         if out:
             st.save(out)
@@ -181,6 +183,49 @@ def _cmd_stability(args) -> int:
         for v, e in zip(r.eigenvalues, r.residuals, strict=True):
             print(f"  {v.real:+.6g} {v.imag:+.3g}i   (|J v - lambda v|/|lambda| = {e:.1e})")
     return EXIT_OK
+
+
+def _cmd_branch(args) -> int:
+    from .solver.arclength import trace_branch
+    from .solver.state import State
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise CLIError(f"--out {out}: exists and is not a folder")
+    st = State.load(args.state)
+    if not st.converged:
+        raise CLIError(f"{args.state}: the state did not converge ({st.reason}); "
+                       "a branch starts from a steady state")
+    progress = sys.stderr.isatty() if args.progress is None else args.progress
+    br = trace_branch(st, Ca_min=args.Ca_min, Ca_max=args.Ca_max,
+                      direction=-1.0 if args.down else 1.0, ds=args.ds,
+                      ds_min=min(args.ds_min, args.ds), ds_max=max(args.ds_max, args.ds),
+                      max_points=args.max_points, max_folds=args.folds,
+                      after_fold=args.after_fold, locate=not args.no_locate,
+                      options=None if args.tol is None else _options(tol=args.tol),
+                      verbose=args.verbose, progress=progress, witness=args.witness)
+    table = br.save(out, vtk=args.vtk)
+    summary = dict(law=br.law, C=br.C, resolution=list(br.resolution.as_tuple()),
+                   points=len(br.points), Ca_range=[float(table.Ca.min()), float(table.Ca.max())],
+                   Lc_range=[float(table.Lc.min()), float(table.Lc.max())], stopped=br.reason,
+                   folds=table.attrs["folds"], out=str(out))
+    if args.json:
+        print(_json(summary))
+    else:
+        print(f"branch {br.law} C={br.C:g}: {len(br.points)} points, Ca "
+              f"{summary['Ca_range'][0]:.6g}..{summary['Ca_range'][1]:.6g}, Lc "
+              f"{summary['Lc_range'][0]:.5g}..{summary['Lc_range'][1]:.5g}; stopped: "
+              f"{br.reason}; -> {out}")
+        for f in table.attrs["folds"]:
+            print(f"  fold ({f['kind']} of Ca): Ca* = {f['Ca']:.7g} +- {f['Ca_error']:.1e}, "
+                  f"nearest point Ca = {f['Ca_point']:.7g}, Lc = {f['Lc']:.5g}, "
+                  f"C_xy = {f['C_xy']:.4g}")
+    return EXIT_OK
+
+
+def _options(**kw):
+    from .solver.newton import SolverOptions
+    return SolverOptions.from_mapping(kw)
 
 
 def _cmd_measure(args) -> int:
@@ -317,6 +362,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="once a full Newton step reduces max |u| by less than this factor, "
                         "take the Jacobian's shape derivative with the residual's quadrature "
                         "(0.5 rescues solves that stagnate at pointed ends; default 0: off)")
+    s.add_argument("--continuation", choices=("natural", "arclength"), default="natural",
+                   help="how the solve follows the branch from --from: steps in Ca "
+                        "(natural, the default) or pseudo-arclength steps, which pass "
+                        "turning points and report a fold before the target Ca")
     s.add_argument("--out", default=None,
                    help="write the converged state (npz); a failed solve writes nothing")
     s.add_argument("--out-failed", default=None,
@@ -364,6 +413,38 @@ def build_parser() -> argparse.ArgumentParser:
                    "data (mode_0 the least stable) for ParaView (.vtu/.vtk)")
     b.add_argument("--json", action="store_true")
     b.set_defaults(func=_cmd_stability)
+
+    a = sub.add_parser("branch", help="trace a branch through folds (pseudo-arclength)")
+    a.add_argument("state", help="steady state to start from (npz); its mesh is kept")
+    a.add_argument("--out", required=True,
+                   help="folder for branch.parquet, folds.json and the points' states")
+    a.add_argument("--down", action="store_true", help="start towards decreasing Ca")
+    a.add_argument("--Ca-min", type=_number("Ca-min", 0.0), default=0.0,
+                   help="stop below this Ca (0)")
+    a.add_argument("--Ca-max", type=_positive_float("Ca-max"), default=math.inf,
+                   help="stop above this Ca (none)")
+    a.add_argument("--ds", type=_positive_float("ds"), default=0.05,
+                   help="first step: rms change of the shape (units a) plus change of Ca")
+    a.add_argument("--ds-min", type=_positive_float("ds-min"), default=1e-4,
+                   help="give up when the step falls below this")
+    a.add_argument("--ds-max", type=_positive_float("ds-max"), default=0.5)
+    a.add_argument("--max-points", type=int, default=40, help="points of the branch (40)")
+    a.add_argument("--folds", type=int, default=1, help="stop after this many folds (1)")
+    a.add_argument("--after-fold", type=int, default=3,
+                   help="points taken past the last fold (3)")
+    a.add_argument("--no-locate", action="store_true",
+                   help="do not locate folds (report the bracketing points only)")
+    a.add_argument("--tol", type=_positive_float("tol"), default=None,
+                   help="max |u| / (G a) of each point (1e-6)")
+    a.add_argument("--witness", choices=("dense", "eigen"), default=None,
+                   help="at each fold, also measure how nearly singular the Jacobian is "
+                        "(dense: smallest singular value, low orders only; eigen: "
+                        "|eigenvalue nearest 0|)")
+    a.add_argument("--vtk", action="store_true", help="also write each point as VTK")
+    a.add_argument("--json", action="store_true", help="print the summary as JSON")
+    a.add_argument("-v", "--verbose", action="store_true", help="print each step")
+    _add_progress(a, "show a progress bar (default: on a terminal)")
+    a.set_defaults(func=_cmd_branch)
 
     m = sub.add_parser("measure", help="measure a steady state file")
     m.add_argument("state", help="state file (npz) written by `capscale solve --out`")

@@ -15,6 +15,9 @@ A sweep is described by a TOML file (``data/sweep.toml``)::
     seed = "skalak_C1"              # optional: that first solve starts from this
                                     # branch's state at `start` (continuation in C)
                                     # instead of from the sphere
+    continuation = "arclength"      # optional (also at the top): pseudo-arclength
+                                    # steps between grid points; a fold before the
+                                    # next point ends the branch with its Ca*
 
 Each branch is one task (one process locally, or one dask.distributed task
 with ``scheduler=ADDRESS``).  A task walks up its Ca grid by continuation
@@ -47,11 +50,12 @@ from .solver.adaptive import DEFAULT_RESOLUTION, TipPolicy, is_policy
 from .solver.geometry import Resolution
 from .solver.laws import check_law, exact_label, get_law, same_branch
 from .solver.newton import SolverOptions
+from .solver.steady import CONTINUATIONS
 
 SOLVER_OPTIONS = SolverOptions.names()
-TOP_KEYS = ("resolution", "branch", *SOLVER_OPTIONS)
+TOP_KEYS = ("resolution", "continuation", "branch", *SOLVER_OPTIONS)
 BRANCH_KEYS = ("law", "C", "Ca", "Ca_values", "Ca_extra", "start", "seed", "resolution",
-               *SOLVER_OPTIONS)
+               "continuation", *SOLVER_OPTIONS)
 MAX_GRID = 2000            # Ca values per branch
 
 
@@ -70,6 +74,7 @@ class Branch:
     options: dict = field(default_factory=dict, hash=False, compare=False)
     start: float | None = None  # Ca of the first solve from the sphere (default: the lowest)
     seed: str | None = None     # start from this branch's state at `start` (continuation in C)
+    continuation: str = "natural"   # or "arclength": steps through folds, a fold ends the branch
 
     @property
     def name(self) -> str:
@@ -182,11 +187,15 @@ def parse_spec(spec: dict, resolution=None) -> list[Branch]:
         start = b.get("start")
         if start is not None and not grid[0] <= float(start) <= grid[-1]:
             raise SweepError(f"{where}: start = {start} is outside the Ca grid")
+        cont = b.get("continuation", spec.get("continuation", "natural"))
+        if cont not in CONTINUATIONS:
+            raise SweepError(f"{where}: continuation must be one of "
+                             f"{', '.join(CONTINUATIONS)}, got {cont!r}")
         seed = b.get("seed")
         if seed is not None and start is None:
             raise SweepError(f"{where}: seed = {seed!r} needs start = <Ca of the seed state>")
         branches.append(Branch(law, C, grid, bres, opts,
-                               None if start is None else float(start), seed))
+                               None if start is None else float(start), seed, cont))
     if not branches:
         raise SweepError("the sweep has no [[branch]] entries")
     names = [b.name for b in branches]
@@ -300,7 +309,8 @@ def run_branch(branch: Branch, out, retry_failed: bool = False, threads: int | N
         st, p = first, None
         for Ca in sorted(below, reverse=True):
             st_new = solve(branch.law, branch.C, Ca, resolution=branch.resolution, initial=st,
-                           previous=p, verbose=verbose, **branch.options)
+                           previous=p, verbose=verbose, continuation=branch.continuation,
+                           **branch.options)
             if not st_new.converged:
                 record_failure(Ca, st_new, start=st, direction="down")
                 break
@@ -337,7 +347,8 @@ def run_branch(branch: Branch, out, retry_failed: bool = False, threads: int | N
                 break
             initial = State.load(seed_path)
         st = solve(branch.law, branch.C, Ca, resolution=branch.resolution, initial=initial,
-                   previous=prev2, verbose=verbose, **branch.options)
+                   previous=prev2, verbose=verbose, continuation=branch.continuation,
+                   **branch.options)
         if st.converged:
             st.save(path)
             prev2, prev, solved = prev, st, solved + 1
@@ -502,7 +513,7 @@ def _run_sweep_locked(branches, out, jobs, scheduler, retry_failed, progress, po
         command=" ".join(sys.argv),
         branches=[dict(name=b.name, law=b.law, C=b.C, Ca=list(b.Ca),
                        resolution=resolution_record(b.resolution), options=b.options,
-                       start=b.start, seed=b.seed) for b in branches]))
+                       start=b.start, seed=b.seed, continuation=b.continuation) for b in branches]))
     _write_json_atomic(log, dict(runs=runs))
     total = sum(len(b.Ca) for b in branches)
     bar = None

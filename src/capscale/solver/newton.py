@@ -185,6 +185,8 @@ class Newton:
         self.history: list = []
         self.exact_shape_derivative = False
         self._last_alpha = 0.0
+        # the leak |m|/(G a) a converged state may have: MULTIPLIER_FACTOR times this
+        self.multiplier_tol = options.tol
 
     # packing -------------------------------------------------------------
     def pack(self, x, m):
@@ -206,13 +208,19 @@ class Newton:
         the velocity is a matrix-free product and info["A"] is None (for a
         trial point that is expected to be the converged one)."""
         x, m = self.unpack(z)
+        return self.residual_of(self.p, x, m, plan, matrix)
+
+    def residual_of(self, prob: Problem, x, m, plan, matrix=True):
+        """R at the shape x and multiplier m of the problem ``prob`` (the
+        solve's own, or the same capsule at another Ca)."""
         A = single_layer_matrix(self.mesh, x, plan) if matrix else None
-        f = self.p.traction(x)
-        u = self.p.velocity(x, plan=plan, A=A, f=f)
+        f = prob.traction(x)
+        u = prob.velocity(x, plan=plan, A=A, f=f)
         _, _, _, nrm, _ = element_geometry(self.mesh, x)
         nu = nodal_normals(self.mesh, nrm)
         _, vol = area_volume(self.mesh, x)
-        R = np.concatenate([(u + m * nu).ravel()[self.free] / self.scale, [(vol - V0) / V0]])
+        scale = max(prob.Ca, 1e-12)
+        R = np.concatenate([(u + m * nu).ravel()[self.free] / scale, [(vol - V0) / V0]])
         return R, dict(u=u, A=A, f=f, nu=nu, vol=vol)
 
     def jacobian_action(self, z, info, cheap):
@@ -243,9 +251,8 @@ class Newton:
                                    [dV / V0]])
         return jv
 
-    def preconditioner(self, x, A, nu):
-        """LU factors of P = [Ca E - A K/8pi, n; dV/dx, 0] (scaled) on the free
-        coordinates."""
+    def preconditioner_matrix(self, x, A, nu):
+        """P = [Ca E - A K/8pi, n; dV/dx, 0] (scaled) on the free coordinates."""
         J = elastic_jacobian(self.p, x, A)
         fr = self.free
         scale = self.scale
@@ -253,7 +260,13 @@ class Newton:
         P[:-1, :-1] = J / scale
         P[:-1, -1] = nu.ravel()[fr] / scale
         P[-1, :-1] = volume_gradient(self.mesh, x).ravel()[fr] / V0
-        return sla.lu_factor(P, check_finite=False)
+        return P
+
+    def preconditioner(self, z, info):
+        """LU factors of the preconditioner at the iterate z."""
+        x, _ = self.unpack(z)
+        return sla.lu_factor(self.preconditioner_matrix(x, info["A"], info["nu"]),
+                             check_finite=False)
 
     def krylov_step(self, jv, lu, R):
         """Newton direction dz from J dz = -R by one right-preconditioned GMRES
@@ -298,16 +311,16 @@ class Newton:
     def convergence(self, z, info):
         """(max|u + m n|/(G a), |dV|/V0, verdict): verdict None while not done,
         else the reason string (``"converged"`` on success)."""
-        m_now = float(z[-1])
+        m_now = self.unpack(z)[1]
         umax = float(np.abs(info["u"] + m_now * info["nu"]).max()) / self.scale
         verr = abs(info["vol"] - V0) / V0
         if umax <= self.opt.tol and verr <= self.opt.vol_tol:
             mult = abs(m_now) / self.scale
-            if mult <= MULTIPLIER_FACTOR * self.opt.tol:
+            bound = MULTIPLIER_FACTOR * self.multiplier_tol
+            if mult <= bound:
                 return umax, verr, "converged"
-            return umax, verr, (f"volume multiplier |m|/Ga = {mult:.1e} > "
-                                f"{MULTIPLIER_FACTOR * self.opt.tol:g}: the discretisation "
-                                "is too coarse")
+            return umax, verr, (f"volume multiplier |m|/Ga = {mult:.1e} > {bound:g}: the "
+                                "discretisation is too coarse")
         return umax, verr, None
 
     def stagnated(self) -> bool:
@@ -351,7 +364,7 @@ class Newton:
             if info["A"] is None:   # the trial point was expected to converge but did not
                 info["A"] = single_layer_matrix(self.mesh, x, plan)
             if lu is None or self._last_gmres > PRECONDITIONER_REFRESH_GMRES:
-                lu = self.preconditioner(x, info["A"], info["nu"])
+                lu = self.preconditioner(z, info)
             h = self.history
             if (self.opt.slow_newton > 0.0 and self._last_alpha == 1.0
                     and h[-1] > self.opt.slow_newton * h[-2]):
@@ -370,6 +383,7 @@ class Newton:
                 print(f"    gmres its={self._last_gmres} alpha={alpha:g} "
                       f"|dz|={np.abs(dz).max():.2e}"
                       + (" (exact shape derivative)" if self.exact_shape_derivative else ""))
+        self.z = z
         x, m = self.unpack(z)
         if info is None:
             umax = verr = np.nan

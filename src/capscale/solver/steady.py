@@ -14,6 +14,7 @@ from pathlib import Path
 
 from .. import __version__
 from .adaptive import DEFAULT_RESOLUTION, TipPolicy, is_policy, solve_adaptive
+from .arclength import continue_to
 from .continuation import march
 from .geometry import Resolution
 from .interpolation import resample
@@ -21,6 +22,9 @@ from .newton import SolveResult, SolverOptions
 from .problem import V0, Problem, velocity
 from .state import State
 from .surface import area_volume
+
+# how a solve from a neighbouring state follows the branch in Ca
+CONTINUATIONS = ("natural", "arclength")
 
 __all__ = ["DEFAULT_RESOLUTION", "Problem", "SolverOptions", "resample", "solve", "velocity"]
 
@@ -37,7 +41,8 @@ def _as_state(s, name):
 def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,
           initial: State | str | Path | None = None, previous: State | str | Path | None = None,
           options: SolverOptions | None = None, verbose: bool = False,
-          progress: bool = False, quadrature: dict | None = None, **option_overrides) -> State:
+          progress: bool = False, quadrature: dict | None = None,
+          continuation: str = "natural", **option_overrides) -> State:
     """Steady state of a capsule (law, C) in planar extension at capillary
     number Ca = mu G a / Gs.
 
@@ -60,6 +65,11 @@ def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,
     state.  A failed solve is returned with ``converged=False`` and a
     ``reason``.
 
+    ``continuation`` is how a solve from ``initial`` follows the branch in
+    Ca: ``"natural"`` (steps in Ca, continuation.py) or ``"arclength"``
+    (pseudo-arclength steps in (x, Ca), arclength.py), which detects a fold
+    before the target and then fails with its Ca* instead of stalling.
+
     ``resolution`` is a fixed mesh (a :class:`Resolution` or its string,
     e.g. ``"14,1,8"``) or a tip policy (``"auto"``, ``"auto:order"`` or a
     :class:`~capscale.solver.adaptive.TipPolicy`), which chooses the number of
@@ -68,12 +78,16 @@ def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,
     """
     if resolution is None:
         resolution = DEFAULT_RESOLUTION
+    if continuation not in CONTINUATIONS:
+        raise ValueError(f"continuation must be one of {', '.join(CONTINUATIONS)}, got "
+                         f"{continuation!r}")
     initial = _as_state(initial, "initial")
     previous = _as_state(previous, "previous")
     if is_policy(resolution):
         return solve_adaptive(solve, law, C, Ca, TipPolicy.parse(resolution), initial=initial,
                               previous=previous, options=options, verbose=verbose,
-                              progress=progress, quadrature=quadrature, **option_overrides)
+                              progress=progress, quadrature=quadrature,
+                              continuation=continuation, **option_overrides)
     t0 = time.perf_counter()
     opt = SolverOptions.from_mapping(option_overrides, base=options)
     res = Resolution.parse(resolution)
@@ -81,9 +95,10 @@ def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,
     if initial is not None and not initial.converged:
         raise ValueError("initial state did not converge: " + initial.reason)
     if initial is not None and initial.law == prob.law and initial.C != prob.C:
-        out = _from_other_hardness(prob, initial, res, opt, verbose, progress)
+        out = _from_other_hardness(prob, initial, res, opt, verbose, progress, continuation)
     elif initial is not None:
-        out = _from_neighbour(prob, initial, previous, res, opt, verbose, progress)
+        out = _from_neighbour(prob, initial, previous, res, opt, verbose, progress,
+                              continuation=continuation)
     elif prob.Ca == 0.0:
         x0 = prob.mesh.X.copy()
         out = SolveResult(x0, 0.0, True, "converged", 0.0,
@@ -120,13 +135,18 @@ def _from_sphere(prob, opt, verbose, progress) -> SolveResult:
 
 
 def _from_neighbour(prob, initial, previous, res, opt, verbose, progress,
-                    x0=None, earlier=None) -> SolveResult:
+                    x0=None, earlier=None, continuation="natural") -> SolveResult:
     """Continuation in Ca from a neighbouring state of the same hardness (or
     one Newton solve from a state of another law), with the secant through
-    ``previous`` when it lies on the same branch and resolution."""
+    ``previous`` when it lies on the same branch and resolution; or by
+    pseudo-arclength steps (``continuation="arclength"``)."""
     if x0 is None:
         x0 = initial.x if initial.resolution == res else resample(initial, res)
     start = initial.Ca
+    if continuation == "arclength" and initial.law == prob.law and start != prob.Ca:
+        out = continue_to(prob, x0, start, prob.Ca, opt, verbose,
+                          m0=initial.multiplier * max(start, 1e-12) if earlier is None else 0.0)
+        return out if earlier is None else out.after(earlier)
     if initial.law != prob.law:   # a neighbouring law: one Newton solve from that shape
         first = abs(prob.Ca - start) or 1.0
     else:
@@ -143,7 +163,8 @@ def _from_neighbour(prob, initial, previous, res, opt, verbose, progress,
     return out if earlier is None else out.after(earlier)
 
 
-def _from_other_hardness(prob, initial, res, opt, verbose, progress) -> SolveResult:
+def _from_other_hardness(prob, initial, res, opt, verbose, progress,
+                         continuation="natural") -> SolveResult:
     """Continuation in the hardness C at the initial state's Ca, then in Ca."""
     x0 = initial.x if initial.resolution == res else resample(initial, res)
     at = prob.with_(Ca=initial.Ca)
@@ -154,4 +175,4 @@ def _from_other_hardness(prob, initial, res, opt, verbose, progress) -> SolveRes
     if not inC.converged:
         return inC    # failed in C: that is the answer
     return _from_neighbour(prob, initial, None, res, opt, verbose, progress, x0=inC.x,
-                           earlier=inC)
+                           earlier=inC, continuation=continuation)

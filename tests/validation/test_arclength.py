@@ -1,0 +1,78 @@
+"""Validation of the pseudo-arclength continuation (solver/arclength.py) on
+the fold of the neo-Hookean branch, at order 6 (seconds per point).
+
+At this order the neo-Hookean branch turns back at Ca* = 0.4110 (Lc = 3.7):
+beyond it, Ca falls while the capsule keeps lengthening.  The discrete branch
+is smooth only between changes of the quadrature plan's tiers, which move Ca
+by up to ~1.3e-4 at this order, so the checks allow that much.
+"""
+import numpy as np
+import pytest
+
+from capscale.solver.arclength import trace_branch
+from capscale.solver.steady import solve
+
+
+@pytest.fixture(scope="module")
+def start():
+    st = solve("neo-hookean", 0.0, 0.3, resolution=6)
+    assert st.converged
+    return st
+
+
+@pytest.fixture(scope="module")
+def branch(start):
+    return trace_branch(start, ds=0.1, max_points=7, after_fold=2)
+
+
+def test_the_branch_passes_a_fold_and_lengthens_beyond_it(branch):
+    assert len(branch.folds) == 1
+    fold = branch.folds[0]
+    assert fold.kind == "maximum"
+    df = branch.table()
+    # Ca rises to the fold and falls after it; Lc grows all along the branch
+    before, after = df[df.s <= fold.point.s], df[df.s >= fold.point.s]
+    assert np.all(np.diff(before.Ca) > -2e-4) and np.all(np.diff(after.Ca) < 0)
+    assert after.Ca.iloc[-1] < fold.Ca - 1e-4
+    assert np.all(np.diff(df.Lc) > 0)
+    assert df.Ca.max() <= fold.Ca + fold.Ca_error
+    assert df.residual.max() <= 1e-6
+    # the point nearest the fold is where the tangent turns: dCa/ds ~ 0
+    assert abs(fold.point.dCa_ds) < 0.01 * abs(branch.points[0].dCa_ds)
+
+
+@pytest.mark.slow
+def test_the_jacobian_is_nearly_singular_at_the_fold(start):
+    """Second witness: the smallest singular value of the Jacobian (dense, at
+    this order) at the fold point is a small fraction of its value at the
+    start of the branch and at the points that bracketed the fold (measured:
+    0.029 at Ca = 0.3, 9e-6 and 2.9e-5 at the bracket, 1.9e-7 at the fold;
+    4-5 minutes: four dense Jacobians)."""
+    branch = trace_branch(start, ds=0.1, max_points=5, witness="dense")
+    fold = branch.folds[0]
+    w = fold.witness
+    at_fold = w[fold.point.Ca]
+    assert at_fold < 0.1 * w[branch.points[0].Ca]
+    assert at_fold < min(v for k, v in w.items() if k != fold.point.Ca)
+
+
+def test_no_steady_state_beyond_the_fold_by_natural_continuation(branch):
+    """Steps in Ca from the fold point cannot go beyond Ca* (+0.5 %), while the
+    arclength solve to the same target reports the fold, at the same Ca*."""
+    fold = branch.folds[0]
+    near = branch.state(fold.point)
+    target = fold.Ca * 1.005
+    st = solve("neo-hookean", 0.0, target, resolution=6, initial=near)
+    assert not st.converged
+    arc = solve("neo-hookean", 0.0, target, resolution=6, initial=branch.state(branch.points[1]),
+                continuation="arclength")
+    assert not arc.converged and "fold at Ca*" in arc.reason
+    other = float(arc.reason.split("Ca* = ")[1].split()[0])
+    assert other == pytest.approx(fold.Ca, abs=3e-4)
+
+
+def test_arclength_solve_below_the_fold_equals_the_natural_one(start):
+    a = solve("neo-hookean", 0.0, 0.39, resolution=6, initial=start, continuation="arclength")
+    n = solve("neo-hookean", 0.0, 0.39, resolution=6, initial=start)
+    assert a.converged and n.converged
+    assert np.abs(a.x - n.x).max() < 1e-4
