@@ -439,7 +439,8 @@ class _Tracer:
         pt = BranchPoint(Ca=float(z[-1]), s=base.s + math.copysign(chord, sigma),
                          dCa_ds=float(t[-1]), x=c.unpack(z)[0], m=float(z[nf]),
                          residual=res.residual, volume_error=res.volume_error,
-                         iterations=newton, linear_iterations=gmres + n_lin, wall_time=time.perf_counter() - t0, z=z, tangent=t)
+                         iterations=newton, linear_iterations=gmres + n_lin,
+                         wall_time=time.perf_counter() - t0, z=z, tangent=t)
         return pt, "converged"
 
 
@@ -548,20 +549,7 @@ def trace_branch(start: State, Ca_min: float = 0.0, Ca_max: float = math.inf,
     singular the Jacobian is at the start, at the two points that bracketed
     the fold and at the point nearest it.
     """
-    if witness is not None and witness not in WITNESSES:
-        raise ValueError(f"witness must be None or one of {', '.join(WITNESSES)}, got "
-                         f"{witness!r}")
-    if not start.converged:
-        raise ValueError("trace_branch needs a converged start state: " + start.reason)
-    for name, v in (("ds", ds), ("ds_min", ds_min), ("ds_max", ds_max)):
-        if not (np.isfinite(v) and v > 0):
-            raise ValueError(f"{name} must be a positive number, got {v!r}")
-    if not ds_min <= ds <= ds_max:
-        raise ValueError(f"need ds_min <= ds <= ds_max, got {ds_min}, {ds}, {ds_max}")
-    if not (isinstance(max_points, (int, np.integer)) and max_points >= 1):
-        raise ValueError(f"max_points must be a positive integer, got {max_points!r}")
-    if not (np.isfinite(Ca_min) and Ca_min >= 0 and Ca_max > Ca_min):
-        raise ValueError(f"need 0 <= Ca_min < Ca_max, got {Ca_min}, {Ca_max}")
+    _check_trace(start, Ca_min, Ca_max, ds, ds_min, ds_max, max_points, witness)
     opt = options or SolverOptions()
     prob = Problem.make(start.law, start.C, start.Ca, start.resolution, start.quadrature)
     tracer = _Tracer(prob, opt, verbose)
@@ -602,12 +590,8 @@ def trace_branch(start: State, Ca_min: float = 0.0, Ca_max: float = math.inf,
             if left is not None:
                 left -= 1
             if np.sign(pt.dCa_ds) != np.sign(here.dCa_ds) and here.dCa_ds != 0.0:
-                fold = (locate_fold(tracer, here, pt, fold_rtol) if locate else
-                        Fold(Ca=max(here.Ca, pt.Ca) if here.dCa_ds > 0 else min(here.Ca, pt.Ca),
-                             Ca_error=abs(pt.Ca - here.Ca),
-                             kind="maximum" if here.dCa_ds > 0 else "minimum",
-                             point=pt, bracket=((here.Ca, here.dCa_ds), (pt.Ca, pt.dCa_ds)),
-                             solves=0))
+                fold = (locate_fold(tracer, here, pt, fold_rtol) if locate
+                        else _bracketed_fold(here, pt))
                 if witness is not None:
                     for q in (branch.points[0], here, pt, fold.point):
                         fold.witness[q.Ca] = fold_witness(prob, q.x, q.Ca, witness)
@@ -623,15 +607,45 @@ def trace_branch(start: State, Ca_min: float = 0.0, Ca_max: float = math.inf,
             if not Ca_min <= pt.Ca <= Ca_max:
                 branch.reason = f"Ca = {pt.Ca:.6g} outside [{Ca_min:g}, {Ca_max:g}]"
                 break
-            if pt.iterations <= EASY_NEWTON:
-                ds = min(GROW * ds, ds_max)
-            elif pt.iterations >= HARD_NEWTON:
-                ds = max(SHRINK * ds, ds_min)
+            ds = max(_next_step(ds, pt, ds_max), ds_min)
     finally:
         if bar is not None:
             bar.close()
     return branch
 
+
+def _check_trace(start, Ca_min, Ca_max, ds, ds_min, ds_max, max_points, witness):
+    if witness is not None and witness not in WITNESSES:
+        raise ValueError(f"witness must be None or one of {', '.join(WITNESSES)}, got "
+                         f"{witness!r}")
+    if not start.converged:
+        raise ValueError("trace_branch needs a converged start state: " + start.reason)
+    for name, v in (("ds", ds), ("ds_min", ds_min), ("ds_max", ds_max)):
+        if not (np.isfinite(v) and v > 0):
+            raise ValueError(f"{name} must be a positive number, got {v!r}")
+    if not ds_min <= ds <= ds_max:
+        raise ValueError(f"need ds_min <= ds <= ds_max, got {ds_min}, {ds}, {ds_max}")
+    if not (isinstance(max_points, (int, np.integer)) and max_points >= 1):
+        raise ValueError(f"max_points must be a positive integer, got {max_points!r}")
+    if not (np.isfinite(Ca_min) and Ca_min >= 0 and Ca_max > Ca_min):
+        raise ValueError(f"need 0 <= Ca_min < Ca_max, got {Ca_min}, {Ca_max}")
+
+
+def _bracketed_fold(a: BranchPoint, b: BranchPoint) -> Fold:
+    """A fold known only by its bracketing points (not located)."""
+    top = a.dCa_ds > 0
+    return Fold(Ca=max(a.Ca, b.Ca) if top else min(a.Ca, b.Ca), Ca_error=abs(b.Ca - a.Ca),
+                kind="maximum" if top else "minimum", point=b,
+                bracket=((a.Ca, a.dCa_ds), (b.Ca, b.dCa_ds)), solves=0)
+
+
+def _next_step(ds: float, pt: BranchPoint, ds_max: float) -> float:
+    """Grow the step after an easy corrector, shrink it after a hard one."""
+    if pt.iterations <= EASY_NEWTON:
+        return min(GROW * ds, ds_max)
+    if pt.iterations >= HARD_NEWTON:
+        return SHRINK * ds
+    return ds
 
 
 def continue_to(prob: Problem, x0, Ca0: float, target: float, options: SolverOptions,
@@ -684,10 +698,7 @@ def continue_to(prob: Problem, x0, Ca0: float, target: float, options: SolverOpt
                               f"branch turns back before Ca = {target:g}")
             else:
                 here = pt
-                if pt.iterations <= EASY_NEWTON:
-                    ds = min(GROW * ds, ds_max)
-                elif pt.iterations >= HARD_NEWTON:
-                    ds = SHRINK * ds
+                ds = _next_step(ds, pt, ds_max)
                 continue
         if ds < ds_min:
             return result(here, False, f"{why} (arclength continuation stalled at Ca = "
