@@ -84,6 +84,10 @@ def test_stability_prints_json_and_writes_modes(tmp_path, capsys):
     ["solve", "--Ca", "1", "--resolution", "3"],
     ["solve", "--Ca", "1", "--law", "rubber"],
     ["solve", "--Ca", "1", "--from", "/nonexistent.npz"],
+    ["solve", "--Ca", "1", "--continuation", "arclength", "--resolution", "4"],
+    ["solve", "--Ca", "1", "--continuation", "pseudo"],
+    ["branch", "/nonexistent.npz", "--out", "b"],
+    ["branch", "x.npz", "--out", "b", "--ds", "-1"],
 ])
 def test_bad_arguments_one_line_error(argv):
     p = subprocess.run([sys.executable, "-m", "capscale.cli", *argv], capture_output=True,
@@ -117,3 +121,29 @@ def test_book_check_counts_images_per_section(tmp_path):
     (tmp_path / "results.html").write_text(html)
     (tmp_path / "scaling.html").write_text(html)
     assert cb.main([str(tmp_path)]) == 1
+
+
+def test_branch_writes_table_folds_and_points(tmp_path, capsys):
+    """A short branch at order 4 (no fold): the table, the (empty) fold list
+    and one state file per point; an output path that is a file is refused."""
+    import pandas as pd
+
+    import capscale
+
+    st, out = tmp_path / "st.npz", tmp_path / "br"
+    assert main(["solve", "--law", "nh", "--Ca", "0.2", "--resolution", "4",
+                 "--out", str(st)]) == 0
+    capsys.readouterr()
+    assert main(["branch", str(st), "--out", str(out), "--max-points", "3", "--ds", "0.05",
+                 "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["points"] == 3 and s["folds"] == [] and s["stopped"] == "3 points"
+    df = pd.read_parquet(out / "branch.parquet")
+    assert list(df.point) == [0, 1, 2] and df.Ca.is_monotonic_increasing
+    assert json.loads((out / "folds.json").read_text()) == []
+    p2 = capscale.load(out / "points" / "point_002.npz")
+    assert p2.converged and p2.Ca == pytest.approx(df.Ca.iloc[2])
+    (tmp_path / "file").write_text("x")
+    p = subprocess.run([sys.executable, "-m", "capscale.cli", "branch", str(st), "--out",
+                        str(tmp_path / "file")], capture_output=True, text=True)
+    assert p.returncode != 0 and "not a folder" in p.stderr

@@ -13,9 +13,9 @@ The inner product W weights the shape by the root mean square over the free
 coordinates (so that ds does not depend on the mesh), Ca by 1 and the volume
 multiplier m by 0.
 
-The tangent at each point solves [dR/dz, dR/dCa; tau_prev^T W] tau = e (the
-shape derivative with the residual's own quadrature rule), and a fold lies
-between two points whose tangents have dCa/ds of opposite signs.  It is then
+The tangent at each point solves [dR/dz, dR/dCa; tau_prev^T W] tau = e, and
+a fold lies between two points whose tangents have dCa/ds of opposite signs.
+It is then
 located by regula falsi on dCa/ds (Illinois variant), the points being solved
 on hyperplanes across the bracket, and Ca* is read from the cubic Hermite
 interpolant of Ca through the bracket (values and slopes), to a relative
@@ -40,8 +40,11 @@ from .problem import EXTENSION, V0, Problem
 from .state import State
 from .surface import area_volume
 
-# relative residual of the GMRES solve of a tangent (its dCa/ds decides a fold)
-TANGENT_TOL = 1e-8
+# relative residual of the GMRES solve of a tangent.  Its products take the
+# shape derivative with the Newton's cheap rule: an error eps in dCa/ds moves
+# the located fold along the branch by ~eps/kappa but Ca* only by ~eps^2/kappa
+# (Ca is stationary there), and a full-rule product costs ~5x more at order 10
+TANGENT_TOL = 1e-6
 TANGENT_RESTART = 80
 # a step is rejected (and halved) when the tangent turns by more than this
 # (radians) between consecutive points: the corrector may have jumped branches
@@ -145,7 +148,7 @@ class ArclengthCorrector(Newton):
     def tangent_at(self, z, previous) -> tuple[np.ndarray, int]:
         """Unit tangent of the branch at the steady point z (oriented along
         ``previous``): [dR/dz, dR/dCa; previous^T W] t = (0, ..., 0, 1), the
-        shape derivative with the residual's own quadrature rule.  Returns
+        shape derivative with the Newton's cheap rule (TANGENT_TOL).  Returns
         (t, GMRES iterations)."""
         x, _ = self.unpack(z)
         self.p = self.at(float(z[-1]))
@@ -153,7 +156,7 @@ class ArclengthCorrector(Newton):
         plan = self.p.plan(x)
         _, info = self.residual(z, plan)
         lu = self.preconditioner(z, info)
-        jv = self.jacobian_action(z, info, plan)
+        jv = self.jacobian_action(z, info, self.shape_plan(x))
         rhs = np.zeros(z.size)
         rhs[-1] = 1.0
 

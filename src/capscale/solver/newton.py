@@ -251,6 +251,10 @@ class Newton:
                                    [dV / V0]])
         return jv
 
+    def shape_plan(self, x):
+        """The cheap quadrature plan of the shape derivative in J v at x."""
+        return plan_single_layer(self.mesh, x, JACOBIAN_RULE)
+
     def preconditioner_matrix(self, x, A, nu):
         """P = [Ca E - A K/8pi, n; dV/dx, 0] (scaled) on the free coordinates."""
         J = elastic_jacobian(self.p, x, A)
@@ -369,8 +373,7 @@ class Newton:
             if (self.opt.slow_newton > 0.0 and self._last_alpha == 1.0
                     and h[-1] > self.opt.slow_newton * h[-2]):
                 self.exact_shape_derivative = True
-            shape_plan = plan if self.exact_shape_derivative else plan_single_layer(
-                self.mesh, x, JACOBIAN_RULE)
+            shape_plan = plan if self.exact_shape_derivative else self.shape_plan(x)
             dz = self.krylov_step(self.jacobian_action(z, info, shape_plan), lu, R)
             final = len(h) >= 2 and h[-1] ** 2 / h[-2] < 0.5 * self.opt.tol
             step = self.line_search(z, dz, np.linalg.norm(R), plan, plan_x, final)
