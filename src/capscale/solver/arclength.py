@@ -40,11 +40,13 @@ from .problem import EXTENSION, V0, Problem
 from .state import State
 from .surface import area_volume
 
-# relative residual of the GMRES solve of a tangent.  Its products take the
-# shape derivative with the Newton's cheap rule: an error eps in dCa/ds moves
-# the located fold along the branch by ~eps/kappa but Ca* only by ~eps^2/kappa
-# (Ca is stationary there), and a full-rule product costs ~5x more at order 10
-TANGENT_TOL = 1e-6
+# relative residual of the GMRES solve of a tangent, whose products take the
+# shape derivative with the residual's own quadrature rule.  Not the Newton's
+# cheap rule: near a fold the Jacobian is nearly singular (smallest singular
+# value 1.9e-7 at order 6) and the cheap rule's error decides dCa/ds there
+# (measured, neo-Hookean order 6: Ca fell past its maximum 0.41098 while the
+# cheap-rule tangents kept dCa/ds = +0.07 ... +0.08, so no fold was found)
+TANGENT_TOL = 1e-8
 TANGENT_RESTART = 80
 # a step is rejected (and halved) when the tangent turns by more than this
 # (radians) between consecutive points: the corrector may have jumped branches
@@ -148,7 +150,7 @@ class ArclengthCorrector(Newton):
     def tangent_at(self, z, previous) -> tuple[np.ndarray, int]:
         """Unit tangent of the branch at the steady point z (oriented along
         ``previous``): [dR/dz, dR/dCa; previous^T W] t = (0, ..., 0, 1), the
-        shape derivative with the Newton's cheap rule (TANGENT_TOL).  Returns
+        shape derivative with the residual's own quadrature rule.  Returns
         (t, GMRES iterations)."""
         x, _ = self.unpack(z)
         self.p = self.at(float(z[-1]))
@@ -156,7 +158,7 @@ class ArclengthCorrector(Newton):
         plan = self.p.plan(x)
         _, info = self.residual(z, plan)
         lu = self.preconditioner(z, info)
-        jv = self.jacobian_action(z, info, self.shape_plan(x))
+        jv = self.jacobian_action(z, info, plan)
         rhs = np.zeros(z.size)
         rhs[-1] = 1.0
 
