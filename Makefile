@@ -4,7 +4,7 @@ VENV    ?= .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
-.PHONY: install demo test test-slow lint bench bench-evolve reach tip-resolution edge-fit data table convergence convergence-orders convergence-tip reach-table branch-ends mesh-options quadrature figures book clean
+.PHONY: install demo test test-slow lint bench bench-evolve reach tip-resolution edge-fit data table convergence convergence-orders convergence-tip reach-table branch-ends mesh-options quadrature stability figures book clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -152,11 +152,22 @@ quadrature: $(STAMP)
 	    skalak_C0.1/Ca_2.87500.npz \
 	    --json data/quadrature.json
 
-## table: measure the committed states into data/steady_states.parquet
+## table: measure the committed states into data/steady_states.parquet (with the growth
+## rates of data/stability.parquet merged in when it exists)
 table: $(STAMP)
-	$(BIN)/capscale table data/states --out data/steady_states.parquet --failures data/failures.csv
+	$(BIN)/capscale table data/states --out data/steady_states.parquet --failures data/failures.csv \
+	    $$(test -f data/stability.parquet && echo --stability data/stability.parquet)
 	$(BIN)/capscale table data/synthetic --out data/synthetic.parquet
 	$(BIN)/capscale table data/small --out data/small_deformation.parquet
+
+## stability: the rightmost octant-symmetric eigenvalues of every STABILITY_EVERY-th state
+## of each branch (and its last) -> data/stability.parquet (resumable), modes as VTK in
+## build/modes/, then the table again with the growth rates (solver/stability.py; hours)
+STABILITY_EVERY := 4
+stability: $(STAMP)
+	$(BIN)/capscale stability data/states --out data/stability.parquet --k 4 \
+	    --every $(STABILITY_EVERY) --jobs 2 --vtk-dir build/modes --progress
+	$(MAKE) table
 
 ## figures: every figure of the paper from the committed dataset (seconds; no solving)
 figures: $(STAMP)

@@ -161,6 +161,12 @@ def _cmd_stability(args) -> int:
     from .solver.stability import leading_modes
     from .solver.state import State
 
+    if Path(args.state).is_dir():
+        return _stability_table(args)
+    for opt in ("out", "every", "branch", "vtk_dir", "jobs"):
+        if getattr(args, opt) not in (None, 1):
+            raise CLIError(f"--{opt.replace('_', '-')} is for a sweep folder; "
+                           f"{args.state} is a state file")
     vtk = check_output(args.vtk, "--vtk", VTK_SUFFIXES)
     st = State.load(args.state)
     if not st.converged:
@@ -183,6 +189,34 @@ def _cmd_stability(args) -> int:
         for v, e in zip(r.eigenvalues, r.residuals, strict=True):
             print(f"  {v.real:+.6g} {v.imag:+.3g}i   (|J v - lambda v|/|lambda| = {e:.1e})")
     return EXIT_OK
+
+
+def _stability_table(args) -> int:
+    from .stability_table import stability_table
+
+    if args.out is None:
+        raise CLIError(f"{args.state} is a sweep folder: give --out TABLE.parquet")
+    out = check_output(args.out, "--out", (".parquet",))
+    if args.vtk is not None:
+        raise CLIError("--vtk is for one state file; with a sweep folder use --vtk-dir "
+                       "(the modes of every state)")
+    for name in ("every", "jobs"):
+        if getattr(args, name) < 1:
+            raise CLIError(f"--{name} must be a positive integer")
+    progress = sys.stderr.isatty() if args.progress is None else args.progress
+    errors = []
+    try:
+        df = stability_table(args.state, out, k=args.k, branches=args.branch,
+                             every=args.every, vtk_dir=args.vtk_dir, jobs=args.jobs,
+                             progress=progress, errors=errors, sigma=args.sigma)
+    except (ValueError, FileNotFoundError) as exc:
+        raise CLIError(str(exc)) from exc
+    for f, why in errors:
+        print(f"capscale: {f}: {why}", file=sys.stderr)
+    unstable = int((~df["stable"].astype(bool)).sum()) if len(df) else 0
+    print(f"{len(df)} states -> {out}: {unstable} with a growing octant mode"
+          + (f"; {len(errors)} failed" if errors else ""))
+    return EXIT_OK if not errors else 1
 
 
 def _cmd_branch(args) -> int:
@@ -272,6 +306,9 @@ def _cmd_table(args) -> int:
 
     from .sweep import collect
 
+    if args.stability and not Path(args.stability).is_file():
+        raise CLIError(f"--stability {args.stability}: no such table (make it with "
+                       "`capscale stability STATES --out TABLE`)")
     progress = sys.stderr.isatty() if args.progress is None else args.progress
     skipped = []
     data, fails = collect(args.states, progress=progress, skip_bad=args.skip_bad,
@@ -280,6 +317,9 @@ def _cmd_table(args) -> int:
         print(f"capscale: skipped {f}: {why}", file=sys.stderr)
     if data.empty:
         raise CLIError(f"{args.states}: no steady states found")
+    if args.stability:
+        from .stability_table import merge_stability
+        data = merge_stability(data, args.stability, args.states)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     data.to_parquet(out, index=False)
@@ -404,7 +444,8 @@ def build_parser() -> argparse.ArgumentParser:
     e.set_defaults(func=_cmd_evolve)
 
     b = sub.add_parser("stability", help="leading eigenvalues of a steady state (octant modes)")
-    b.add_argument("state", help="steady state file (npz)")
+    b.add_argument("state", help="steady state file (npz), or a sweep folder (then --out: "
+                   "one row per state)")
     b.add_argument("--k", type=int, default=6, help="eigenvalues to compute (6)")
     b.add_argument("--sigma", type=_number("sigma"), default=None,
                    help="the eigenvalues nearest this value (units Gs/(mu a)) instead of "
@@ -412,6 +453,16 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--vtk", default=None, help="write the state with its modes as point "
                    "data (mode_0 the least stable) for ParaView (.vtu/.vtk)")
     b.add_argument("--json", action="store_true")
+    b.add_argument("--out", default=None, help="with a sweep folder: the table (.parquet), "
+                   "resumed if it exists")
+    b.add_argument("--every", type=int, default=1, help="with a sweep folder: every n-th "
+                   "state of each branch (and its last)")
+    b.add_argument("--branch", nargs="+", default=None,
+                   help="with a sweep folder: only these branch folders")
+    b.add_argument("--vtk-dir", default=None, help="with a sweep folder: write each state "
+                   "with its modes (VTK_DIR/<branch>/Ca_*.vtu)")
+    b.add_argument("--jobs", type=int, default=1, help="with a sweep folder: states at once")
+    _add_progress(b)
     b.set_defaults(func=_cmd_stability)
 
     a = sub.add_parser("branch", help="trace a branch through folds (pseudo-arclength)")
@@ -478,6 +529,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--skip-bad", action="store_true",
                    help="leave out (and list) states that cannot be measured, instead of "
                    "stopping at the first")
+    t.add_argument("--stability", default=None,
+                   help="merge the growth rates of this stability table (capscale stability "
+                   "STATES --out ...) by state file")
     _add_progress(t)
     t.set_defaults(func=_cmd_table)
 

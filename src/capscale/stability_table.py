@@ -1,0 +1,209 @@
+"""The linear stability of every state of a sweep folder, as a table.
+
+For each steady state ``OUT/<branch>/Ca_*.npz`` the rightmost eigenvalues of
+the kinematic Jacobian (:func:`~capscale.solver.stability.leading_modes`,
+octant-symmetric modes only) become one row: the growth rate of the least
+stable mode in units of G, the k eigenvalues, their measured residuals and
+the work.  With ``vtk_dir`` each state is also written with its modes as
+point data (``VTK_DIR/<branch>/Ca_*.vtu``, ``mode_i_re``/``mode_i_im``).
+
+The table is resumable: a row is kept when its state file is unchanged (same
+content hash), the version and k are the same; everything else is recomputed.
+It is rewritten (atomically) after every state.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+
+KEY = "file"
+
+
+def file_hash(path) -> str:
+    """The sha256 of a file's bytes (first 16 hex digits)."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+
+
+def stability_row(path, k: int = 4, vtk=None, sigma: float | None = None) -> dict:
+    """The stability row of one steady state file (and its modes as VTK):
+    the k rightmost eigenvalues, or with ``sigma`` the k nearest it."""
+    from .solver.stability import leading_modes
+    from .solver.state import State
+
+    t0 = time.perf_counter()
+    st = State.load(path)
+    if not st.converged:
+        raise ValueError(f"{path}: not a steady state ({st.reason})")
+    r = leading_modes(st, k=k, sigma=sigma)
+    if vtk is not None:
+        fields = {}
+        for i, mode in enumerate(r.modes):
+            fields[f"mode_{i}_re"] = mode.real
+            fields[f"mode_{i}_im"] = mode.imag
+        Path(vtk).parent.mkdir(parents=True, exist_ok=True)
+        st.to_vtk(vtk, fields=fields)
+    lam = r.eigenvalues
+    return dict(law=st.law, C=float(st.C), Ca=float(st.Ca),
+                resolution=str(st.resolution.as_tuple()),
+                growth_rate_G=r.growth_rate_G, stable=r.stable,
+                rightmost_re=float(lam[0].real), rightmost_im=float(lam[0].imag),
+                eigenvalues_re=[float(v.real) for v in lam],
+                eigenvalues_im=[float(v.imag) for v in lam],
+                eigen_residual=float(np.max(r.residuals)), products=int(r.matvecs),
+                k=int(k), sigma=np.nan if sigma is None else float(sigma),
+                seconds=time.perf_counter() - t0, version=__version__)
+
+
+def _job(args):
+    from .sweep import _set_threads
+
+    path, k, vtk, sigma, threads = args
+    _set_threads(threads)
+    try:
+        return path, stability_row(path, k, vtk, sigma), None
+    except Exception as exc:  # noqa: BLE001 - reported per state, the table goes on
+        return path, None, f"{type(exc).__name__}: {exc}"
+
+
+def _write_atomic(df, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(f".tmp{os.getpid()}")
+    df.to_parquet(tmp, index=False)
+    os.replace(tmp, path)
+
+
+def stability_table(out, table, k: int = 4, branches=None, every: int = 1, vtk_dir=None,
+                    jobs: int = 1, progress: bool = False, errors: list | None = None,
+                    sigma: float | None = None):
+    """Compute (or resume) the stability table of the sweep folder ``out``
+    into the parquet file ``table``; returns it as a DataFrame sorted by
+    (law, C, Ca).  ``branches`` restricts it to those branch folders,
+    ``every`` takes every n-th state of each branch (by Ca; the last always),
+    ``jobs`` states are computed at once in worker processes; with ``sigma``
+    the rows hold the k eigenvalues nearest sigma, not the rightmost.  States that
+    fail are appended to ``errors`` as (file, reason) and left out."""
+    import pandas as pd
+
+    if not (isinstance(k, (int, np.integer)) and k >= 1):
+        raise ValueError(f"k must be a positive integer, got {k!r}")
+    if not (isinstance(every, (int, np.integer)) and every >= 1):
+        raise ValueError(f"every must be a positive integer, got {every!r}")
+    if not (isinstance(jobs, (int, np.integer)) and jobs >= 1):
+        raise ValueError(f"jobs must be a positive integer, got {jobs!r}")
+    out, table = Path(out), Path(table)
+    if not out.is_dir():
+        raise FileNotFoundError(f"{out}: no such sweep folder")
+    folders = sorted(p for p in out.iterdir() if p.is_dir())
+    if branches:
+        unknown = set(branches) - {p.name for p in folders}
+        if unknown:
+            raise ValueError(f"no branch folder(s) {sorted(unknown)} in {out}")
+        folders = [p for p in folders if p.name in branches]
+    files = []
+    for p in folders:
+        fs = sorted(p.glob("Ca_*.npz"), key=lambda f: float(f.stem[3:]))
+        picked = fs[::every]
+        if fs and fs[-1] not in picked:
+            picked.append(fs[-1])
+        files += picked
+    if not files:
+        raise FileNotFoundError(f"{out}: no states (Ca_*.npz) in its branch folders")
+    old = pd.read_parquet(table) if table.is_file() else pd.DataFrame(columns=[KEY])
+    done = {r[KEY]: r for r in old.to_dict("records")}
+    rows, todo = [], []
+    for f in files:
+        rel = str(f.relative_to(out))
+        h = file_hash(f)
+        r = done.get(rel)
+        if r is not None and r.get("hash") == h and r.get("version") == __version__ \
+                and r.get("k") == k and _same_sigma(r.get("sigma"), sigma):
+            rows.append(r)
+        else:
+            vtk = None if vtk_dir is None else Path(vtk_dir) / f.parent.name / f"{f.stem}.vtu"
+            todo.append((f, rel, h, vtk))
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+        bar = tqdm(total=len(files), initial=len(rows), desc="stability", unit="state")
+
+    def add(rel, h, row):
+        row.update(branch=Path(rel).parent.name, file=rel, hash=h)
+        rows.append(row)
+        _write_atomic(_frame(rows), table)
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(last=f"{row['branch']} Ca={row['Ca']:g}")
+
+    meta = {str(f): (rel, h) for f, rel, h, _ in todo}
+    threads = None if jobs == 1 else max(1, (os.cpu_count() or 1) // jobs)
+    jobs_args = [(str(f), k, None if v is None else str(v), sigma, threads)
+                 for f, _, _, v in todo]
+    try:
+        if jobs == 1 or len(todo) <= 1:
+            _collect(map(_job, jobs_args), meta, add, errors, bar)
+        else:
+            import multiprocessing as mp
+
+            from .sweep import _die_with_parent
+            # spawned, not forked: numba's OpenMP layer cannot be forked
+            with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn"),
+                                     initializer=_die_with_parent) as pool:
+                _collect(pool.map(_job, jobs_args), meta, add, errors, bar)
+    finally:
+        if bar is not None:
+            bar.close()
+    df = _frame(rows)
+    _write_atomic(df, table)
+    return df
+
+
+def _same_sigma(old, new) -> bool:
+    old_none = old is None or (isinstance(old, float) and np.isnan(old))
+    return old_none if new is None else (not old_none and float(old) == float(new))
+
+
+def _collect(results, meta, add, errors, bar):
+    for path, row, err in results:
+        rel, h = meta[path]
+        if err is None:
+            add(rel, h, row)
+        else:
+            if errors is not None:
+                errors.append((rel, err))
+            if bar is not None:
+                bar.update(1)
+
+
+def _frame(rows):
+    import pandas as pd
+
+    df = pd.DataFrame(rows)
+    if len(df):
+        df = df.sort_values(["law", "C", "Ca"]).reset_index(drop=True)
+    return df
+
+
+MERGED = ("growth_rate_G", "stable", "rightmost_im")
+
+
+def merge_stability(data, table, out):
+    """The steady-state table ``data`` (from :func:`capscale.sweep.collect`
+    on the folder ``out``) with the stability columns MERGED of the table
+    file ``table``, joined by state file; a state whose file changed since its
+    stability was computed (other hash) gets NaN."""
+    import pandas as pd
+
+    s = pd.read_parquet(table)
+    current = {f: file_hash(Path(out) / f) for f in data["file"]}
+    s = s[[current.get(f) == h for f, h in zip(s["file"], s["hash"], strict=True)]]
+    merged = data.drop(columns=[c for c in MERGED if c in data.columns])
+    merged = merged.merge(s[["file", *MERGED]], on="file", how="left")
+    merged["stable"] = merged["stable"].astype("boolean")
+    return merged
