@@ -1,0 +1,47 @@
+"""Eq. 4.5's two terms from the committed dataset (analysis/regimes.py)."""
+import numpy as np
+import pytest
+
+from capscale.analysis.regimes import collapse_fit, share_crossover, stress_terms
+from capscale.dataset import load_table
+
+
+@pytest.fixture(scope="module")
+def table():
+    return load_table()
+
+
+def test_the_lateral_share_grows_with_hardness_at_a_given_length(table):
+    """At L_c = 2.5 (interpolated along each branch) the lateral term's share
+    of eq. 4.5 rises with C over every spindle branch (C >= 0.5), as eq. 4.9's
+    C L_c^2 term says it should."""
+    t = stress_terms(table[(table.law == "skalak") & (table.C >= 0.5)])
+    shares = []
+    for C, r in sorted(t.groupby("C")):
+        r = r.sort_values("Lc")
+        assert r.Lc.min() < 2.5 < r.Lc.max(), C
+        shares.append(np.interp(2.5, r.Lc, r.lateral_share))
+    assert len(shares) >= 5 and np.all(np.diff(shares) > 0), shares
+
+
+def test_the_lateral_term_takes_over_at_moderate_hardness(table):
+    """The share passes 1/2 on the harder branches, rising with L_c (eq. 4.9
+    has it fall, as C/L_c^(1/2)), at C L_c^2 of order 20: far below both
+    C = L_c^(1/2) (eq. 4.9 with unit prefactors) and the paper's C >> L_c
+    (measured on 0.2.0: (C, L_c) = (2, 3.55), (3, 2.47), (5, 1.89), (10, 1.51))."""
+    x = share_crossover(table)
+    x = x[x.C >= 0.5]
+    assert len(x) >= 3 and np.all(x.direction == 1)
+    # the crossing moves to shorter capsules as C grows
+    x = x.sort_values("C")
+    assert np.all(np.diff(x.Lc) < 0)
+    assert np.all(x.Lc < x.C ** 2)
+
+
+def test_one_formula_for_every_spindle_branch(table):
+    """Eq. 4.9 with one prefactor per term, fitted over every Skalak branch
+    with C >= 0.5 at L_c >= 1.5, describes each branch to about 10 % (rms
+    relative misfit; measured on 0.2.0: 0.104, 0.09-0.11 per branch)."""
+    f = collapse_fit(table, min_Lc=1.5)
+    assert f.a > 0 and f.b > 0 and f.hardness[1] >= 10.0
+    assert f.rms_relative < 0.15 and max(f.by_branch.values()) < 0.2
