@@ -58,9 +58,11 @@ def test_the_jacobian_is_nearly_singular_at_the_fold(start):
     assert at_fold < min(v for k, v in w.items() if k != fold.point.Ca)
 
 
+@pytest.mark.slow
 def test_no_steady_state_beyond_the_fold_by_natural_continuation(branch):
     """Steps in Ca from the fold point cannot go beyond Ca* (+0.5 %), while the
-    arclength solve to the same target reports the fold, at the same Ca*."""
+    arclength solve to the same target reports the fold, at the same Ca*
+    (slow: the natural solve that must fail took 466 s on a loaded machine)."""
     fold = branch.folds[0]
     near = branch.state(fold.point)
     target = fold.Ca * 1.005
