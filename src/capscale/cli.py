@@ -200,9 +200,6 @@ def _stability_table(args) -> int:
     if args.vtk is not None:
         raise CLIError("--vtk is for one state file; with a sweep folder use --vtk-dir "
                        "(the modes of every state)")
-    for name in ("every", "jobs"):
-        if getattr(args, name) < 1:
-            raise CLIError(f"--{name} must be a positive integer")
     progress = sys.stderr.isatty() if args.progress is None else args.progress
     errors = []
     try:

@@ -8,7 +8,7 @@ the work.  With ``vtk_dir`` each state is also written with its modes as
 point data (``VTK_DIR/<branch>/Ca_*.vtu``, ``mode_i_re``/``mode_i_im``).
 
 The table is resumable: a row is kept when its state file is unchanged (same
-content hash), the version and k are the same; everything else is recomputed.
+content hash) and the version, k and sigma are the same; the rest is recomputed.
 It is rewritten (atomically) after every state.
 """
 from __future__ import annotations
@@ -62,14 +62,15 @@ def stability_row(path, k: int = 4, vtk=None, sigma: float | None = None) -> dic
 
 
 def _job(args):
+    """(file, hash, row or None, error or None) of one state, in a worker."""
     from .sweep import _set_threads
 
-    path, k, vtk, sigma, threads = args
+    path, rel, h, k, vtk, sigma, threads = args
     _set_threads(threads)
     try:
-        return path, stability_row(path, k, vtk, sigma), None
+        return rel, h, stability_row(path, k, vtk, sigma), None
     except Exception as exc:  # noqa: BLE001 - reported per state, the table goes on
-        return path, None, f"{type(exc).__name__}: {exc}"
+        return rel, h, None, f"{type(exc).__name__}: {exc}"
 
 
 def _write_atomic(df, path: Path) -> None:
@@ -127,36 +128,37 @@ def stability_table(out, table, k: int = 4, branches=None, every: int = 1, vtk_d
             rows.append(r)
         else:
             vtk = None if vtk_dir is None else Path(vtk_dir) / f.parent.name / f"{f.stem}.vtu"
-            todo.append((f, rel, h, vtk))
+            todo.append((str(f), rel, h, k, None if vtk is None else str(vtk), sigma,
+                         None if jobs == 1 else max(1, (os.cpu_count() or 1) // jobs)))
     bar = None
     if progress:
         from tqdm.auto import tqdm
         bar = tqdm(total=len(files), initial=len(rows), desc="stability", unit="state")
-
-    def add(rel, h, row):
-        row.update(branch=Path(rel).parent.name, file=rel, hash=h)
-        rows.append(row)
-        _write_atomic(_frame(rows), table)
-        if bar is not None:
-            bar.update(1)
-            bar.set_postfix(last=f"{row['branch']} Ca={row['Ca']:g}")
-
-    meta = {str(f): (rel, h) for f, rel, h, _ in todo}
-    threads = None if jobs == 1 else max(1, (os.cpu_count() or 1) // jobs)
-    jobs_args = [(str(f), k, None if v is None else str(v), sigma, threads)
-                 for f, _, _, v in todo]
+    pool = None
     try:
         if jobs == 1 or len(todo) <= 1:
-            _collect(map(_job, jobs_args), meta, add, errors, bar)
+            results = map(_job, todo)
         else:
             import multiprocessing as mp
 
             from .sweep import _die_with_parent
             # spawned, not forked: numba's OpenMP layer cannot be forked
-            with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn"),
-                                     initializer=_die_with_parent) as pool:
-                _collect(pool.map(_job, jobs_args), meta, add, errors, bar)
+            pool = ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn"),
+                                       initializer=_die_with_parent)
+            results = pool.map(_job, todo)
+        for rel, h, row, err in results:
+            if err is None:
+                row.update(branch=Path(rel).parent.name, file=rel, hash=h)
+                rows.append(row)
+                _write_atomic(_frame(rows), table)
+            elif errors is not None:
+                errors.append((rel, err))
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(last=rel)
     finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
         if bar is not None:
             bar.close()
     df = _frame(rows)
@@ -167,18 +169,6 @@ def stability_table(out, table, k: int = 4, branches=None, every: int = 1, vtk_d
 def _same_sigma(old, new) -> bool:
     old_none = old is None or (isinstance(old, float) and np.isnan(old))
     return old_none if new is None else (not old_none and float(old) == float(new))
-
-
-def _collect(results, meta, add, errors, bar):
-    for path, row, err in results:
-        rel, h = meta[path]
-        if err is None:
-            add(rel, h, row)
-        else:
-            if errors is not None:
-                errors.append((rel, err))
-            if bar is not None:
-                bar.update(1)
 
 
 def _frame(rows):
