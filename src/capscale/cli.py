@@ -234,7 +234,8 @@ def _cmd_branch(args) -> int:
                       max_points=args.max_points, max_folds=args.folds,
                       after_fold=args.after_fold, locate=not args.no_locate,
                       options=None if args.tol is None else _options(tol=args.tol),
-                      verbose=args.verbose, progress=progress, witness=args.witness)
+                      verbose=args.verbose, progress=progress, witness=args.witness,
+                      tangents=args.tangents)
     table = br.save(out, vtk=args.vtk)
     summary = dict(law=br.law, C=br.C, resolution=list(br.resolution.as_tuple()),
                    points=len(br.points), Ca_range=[float(table.Ca.min()), float(table.Ca.max())],
@@ -488,6 +489,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="at each fold, also measure how nearly singular the Jacobian is "
                         "(dense: smallest singular value, low orders only; eigen: "
                         "|eigenvalue nearest 0|)")
+    a.add_argument("--tangents", choices=("secant", "exact"), default="secant",
+                   help="step directions: chords between points, folds located by "
+                        "maximising Ca (secant, the default), or tangents solved with the "
+                        "residual's rule, folds by the sign of dCa/ds (exact; one accurate "
+                        "linear solve per point)")
     a.add_argument("--vtk", action="store_true", help="also write each point as VTK")
     a.add_argument("--json", action="store_true", help="print the summary as JSON")
     a.add_argument("-v", "--verbose", action="store_true", help="print each step")

@@ -5,8 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from capscale.solver.arclength import (ArclengthCorrector, arc_weights, hermite_extremum,
-                                       illinois_point, trace_branch)
+from capscale.solver.arclength import (MIN_PARABOLIC_GAP, ArclengthCorrector, arc_weights,
+                                       hermite_extremum, illinois_point,
+                                       next_parabolic_abscissa, parabola_extremum,
+                                       trace_branch)
 from capscale.solver.newton import SolverOptions
 from capscale.solver.problem import Problem
 from capscale.solver.state import State
@@ -41,6 +43,38 @@ def test_illinois_point_is_the_secant_root_clamped_inside():
     assert illinois_point(0.0, 1e-6, 1.0, -1.0, 0) == pytest.approx(0.1)
     # the end kept twice weighs half: the point moves towards it
     assert illinois_point(0.0, 1.0, 1.0, -1.0, -1) < 0.5 < illinois_point(0.0, 1.0, 1.0, -1.0, 1)
+
+
+@pytest.mark.parametrize("s_star", [-0.4, 0.37, 2.5])
+def test_parabola_extremum_recovers_the_vertex(s_star):
+    """Three points of Ca = 0.41 - 3 (s - s*)^2 give back s*, 0.41 and the
+    curvature, also when the vertex lies outside the points."""
+    def f(s):
+        return 0.41 - 3.0 * (s - s_star) ** 2
+    pts = (0.0, 0.3, 1.1)
+    s, v, c = parabola_extremum(*[q for p in pts for q in (p, f(p))])
+    assert (s, v, c) == pytest.approx((s_star, 0.41, -3.0), abs=1e-12)
+    with pytest.raises(ValueError, match="distinct"):
+        parabola_extremum(0.0, 1.0, 0.0, 2.0, 1.0, 0.5)
+
+
+def test_parabola_extremum_of_collinear_points_is_the_middle_one():
+    assert parabola_extremum(0.0, 1.0, 1.0, 2.0, 2.0, 3.0) == (1.0, 2.0, 0.0)
+
+
+def test_next_parabolic_abscissa_vertex_golden_and_midpoint():
+    def g(s):
+        return -(s - 0.3) ** 2
+    pts = [(s, g(s)) for s in (0.0, 0.5, 1.0)]
+    # the vertex of an exact parabola, well inside and away from the points
+    assert next_parabolic_abscissa(pts, 1) == pytest.approx(0.3)
+    # a vertex on a solved point: golden section of the wider interval instead
+    pts = [(s, g(s)) for s in (0.0, 0.3, 1.0)]
+    v = next_parabolic_abscissa(pts, 1)
+    assert 0.3 < v < 1.0 and abs(v - 0.3) > MIN_PARABOLIC_GAP
+    # the best point at an end: the bracket is not closed, bisect next to it
+    assert next_parabolic_abscissa([(0.0, 1.0), (1.0, 0.0)], 0) == pytest.approx(0.5)
+    assert next_parabolic_abscissa([(0.0, 0.0), (1.0, 0.5), (3.0, 1.0)], 2) == pytest.approx(2.0)
 
 
 def test_arc_weights_measure_the_rms_shape_change_and_ca():
@@ -100,7 +134,7 @@ def test_trace_branch_rejects_bad_input(nh_state):
         trace_branch(failed)
     for kw, msg in ((dict(ds=0.0), "ds must be"), (dict(ds=1.0, ds_max=0.5), "ds_min <= ds"),
                     (dict(max_points=0), "max_points"), (dict(Ca_min=1.0, Ca_max=0.5), "Ca_min"),
-                    (dict(witness="svd"), "witness")):
+                    (dict(witness="svd"), "witness"), (dict(tangents="cheap"), "tangents")):
         with pytest.raises(ValueError, match=msg):
             trace_branch(nh_state, **kw)
 

@@ -13,13 +13,24 @@ The inner product W weights the shape by the root mean square over the free
 coordinates (so that ds does not depend on the mesh), Ca by 1 and the volume
 multiplier m by 0.
 
-The tangent at each point solves [dR/dz, dR/dCa; tau_prev^T W] tau = e, and
-a fold lies between two points whose tangents have dCa/ds of opposite signs.
-It is then
-located by regula falsi on dCa/ds (Illinois variant), the points being solved
-on hyperplanes across the bracket, and Ca* is read from the cubic Hermite
-interpolant of Ca through the bracket (values and slopes), to a relative
-change below ``fold_rtol``.
+Two ways to get the direction tau of each step (``tangents``):
+
+- ``"exact"``: the tangent solves [dR/dz, dR/dCa; tau_prev^T W] tau = e with
+  the residual's own quadrature rule.  A fold lies between two points whose
+  tangents have dCa/ds of opposite signs; it is located by regula falsi on
+  dCa/ds (Illinois variant), the points being solved on hyperplanes across
+  the bracket, and Ca* is read from the cubic Hermite interpolant of Ca
+  through the bracket (values and slopes).
+- ``"secant"``: tau is the unit chord from the previous point (the first
+  step takes a tangent with the Newton's cheap rule, whose error matters
+  only near a fold).  No linear solve per point.  A fold is a point whose
+  Ca is extreme among its neighbours (the chords' Ca parts change sign); it
+  is located by maximising (or minimising) Ca along the chord across the
+  bracket, by successive parabolic interpolation of points solved on
+  hyperplanes normal to that chord.  Ca is stationary at the fold, so an
+  error d in the abscissa costs only O(d^2) in Ca*.
+
+Either way Ca* is located to a relative change below ``fold_rtol``.
 
 Units as in problem.py: lengths a, Ca = mu G a/Gs; dR/dCa is exact (u depends
 on Ca only through the far field, u = Ca E x - A f/8pi).
@@ -61,6 +72,14 @@ FOLD_TOL = 1e-8
 # (Newton iterations of both passes of a point, see _Tracer.correct)
 EASY_NEWTON, HARD_NEWTON = 4, 8
 GROW, SHRINK = 1.5, 0.7
+# how step directions are found (module docstring)
+TANGENTS = ("exact", "secant")
+# relative GMRES residual of the cheap-rule tangent that starts a secant tracing
+START_TANGENT_TOL = 1e-6
+# a parabolic step of the secant fold location closer than this fraction of
+# the bracket to a solved point is replaced by a golden-section step
+MIN_PARABOLIC_GAP = 0.02
+GOLDEN = 0.5 * (3.0 - math.sqrt(5.0))
 
 
 def arc_weights(n_free: int) -> np.ndarray:
@@ -147,10 +166,11 @@ class ArclengthCorrector(Newton):
         P[n, :] = self._wt
         return sla.lu_factor(P, check_finite=False)
 
-    def tangent_at(self, z, previous) -> tuple[np.ndarray, int]:
+    def tangent_at(self, z, previous, exact: bool = True) -> tuple[np.ndarray, int]:
         """Unit tangent of the branch at the steady point z (oriented along
         ``previous``): [dR/dz, dR/dCa; previous^T W] t = (0, ..., 0, 1), the
-        shape derivative with the residual's own quadrature rule.  Returns
+        shape derivative with the residual's own quadrature rule (``exact``)
+        or with the Newton's cheap rule to START_TANGENT_TOL.  Returns
         (t, GMRES iterations)."""
         x, _ = self.unpack(z)
         self.p = self.at(float(z[-1]))
@@ -158,7 +178,7 @@ class ArclengthCorrector(Newton):
         plan = self.p.plan(x)
         _, info = self.residual(z, plan)
         lu = self.preconditioner(z, info)
-        jv = self.jacobian_action(z, info, plan)
+        jv = self.jacobian_action(z, info, plan if exact else self.shape_plan(x))
         rhs = np.zeros(z.size)
         rhs[-1] = 1.0
 
@@ -171,7 +191,8 @@ class ArclengthCorrector(Newton):
         def cb(_):
             count[0] += 1
 
-        y, _ = spla.gmres(op, rhs, rtol=TANGENT_TOL, atol=0.0, restart=TANGENT_RESTART,
+        y, _ = spla.gmres(op, rhs, rtol=TANGENT_TOL if exact else START_TANGENT_TOL, atol=0.0,
+                          restart=TANGENT_RESTART,
                           maxiter=3, callback=cb, callback_type="pr_norm")
         t = precond(y)
         t /= math.sqrt(t @ (self.W * t))
@@ -237,6 +258,7 @@ class Branch:
     folds: list = field(default_factory=list)
     reason: str = ""
     version: str = __version__
+    tangents: str = "exact"
 
     def state(self, point: BranchPoint) -> State:
         """The point as a State (converged, with the branch's provenance)."""
@@ -274,6 +296,7 @@ class Branch:
     def provenance(self) -> dict:
         return dict(law=self.law, C=self.C, resolution=list(self.resolution.as_tuple()),
                     quadrature=self.quadrature, version=self.version, stopped=self.reason,
+                    tangents=self.tangents,
                     folds=[f.as_dict() for f in self.folds])
 
     def save(self, folder, vtk: bool = False):
@@ -374,14 +397,53 @@ def illinois_point(s0, g0, s1, g1, side_kept: int) -> float:
     return min(max(s, min(lo, hi)), max(lo, hi))
 
 
+def parabola_extremum(s0, f0, s1, f1, s2, f2) -> tuple[float, float, float]:
+    """(s*, f*, c) of the parabola f = f* + c (s - s*)^2 through three points
+    of distinct abscissae (c = 0: collinear, no extremum; then s* = s1 and
+    f* = f1)."""
+    if len({s0, s1, s2}) < 3:
+        raise ValueError("parabola_extremum: the abscissae must be distinct")
+    d01 = (f1 - f0) / (s1 - s0)
+    d12 = (f2 - f1) / (s2 - s1)
+    c = (d12 - d01) / (s2 - s0)
+    if c == 0.0:
+        return s1, f1, 0.0
+    # f' = d01 + c (2 s - s0 - s1) vanishes at s*
+    s_star = 0.5 * (s0 + s1) - d01 / (2.0 * c)
+    return s_star, f1 - c * (s1 - s_star) ** 2, c
+
+
+def next_parabolic_abscissa(points, i) -> float:
+    """Where successive parabolic interpolation evaluates next: ``points`` is
+    the sorted list of (s, g) with g to be maximised, i the index of the
+    largest g.  The vertex of the parabola through i and its neighbours, or
+    a golden-section point of the wider neighbouring interval when the
+    vertex falls outside the bracket or within MIN_PARABOLIC_GAP of a
+    solved point; the midpoint of the interval next to an end that is best
+    (the bracket is not closed yet)."""
+    if i == 0:
+        return 0.5 * (points[0][0] + points[1][0])
+    if i == len(points) - 1:
+        return 0.5 * (points[-2][0] + points[-1][0])
+    (s0, g0), (s1, g1), (s2, g2) = points[i - 1:i + 2]
+    v = parabola_extremum(s0, g0, s1, g1, s2, g2)[0]
+    gap = MIN_PARABOLIC_GAP * (s2 - s0)
+    if s0 + gap < v < s2 - gap and all(abs(v - s) > gap for s, _ in points):
+        return v
+    if s2 - s1 >= s1 - s0:
+        return s1 + GOLDEN * (s2 - s1)
+    return s1 - GOLDEN * (s1 - s0)
+
+
 # ----------------------------------------------------------------------------
 class _Tracer:
     """The state of one tracing: the problem, the corrector options and the
     work counters."""
 
     def __init__(self, prob: Problem, options: SolverOptions, verbose: bool, counts=None,
-                 multiplier_tol: float | None = None):
+                 multiplier_tol: float | None = None, secant: bool = False):
         self.prob = prob
+        self.secant = secant         # step directions are chords, no tangent solves
         # the leak bound of the points (a fold location tightens tol, not this)
         self.multiplier_tol = options.tol if multiplier_tol is None else multiplier_tol
         self.counts = counts         # another tracer that also counts this one's work
@@ -400,24 +462,27 @@ class _Tracer:
     def corrector(self, x0, Ca0, tangent, anchor, m0=0.0) -> ArclengthCorrector:
         return ArclengthCorrector(self.prob, x0, Ca0, tangent, anchor, self.opt, self.verbose, m0)
 
-    def correct(self, base: BranchPoint, sigma: float, tangent=None):
+    def correct(self, base: BranchPoint, sigma: float, tangent=None, guess=None):
         """Solve on the hyperplane <tau, Z - (Z_base + sigma tau)>_W = 0 (tau
-        the base's tangent unless given), from the predictor Z_base + sigma
-        tau, rescaled to the rest volume.  Returns (point or None, reason)."""
+        the base's tangent unless given), from the predictor ``guess`` (default
+        Z_base + sigma tau), rescaled to the rest volume.  The point's tangent
+        is solved for, or with ``secant`` it is the unit chord from the base
+        (dCa/ds then the chord's slope).  Returns (point or None, reason)."""
         t0 = time.perf_counter()
         tau = base.tangent if tangent is None else tangent
         anchor = base.z + sigma * tau
+        guess = anchor if guess is None else guess
         nf = anchor.size - 2
         x_hat = np.zeros(self.prob.mesh.n_nodes * 3)
-        x_hat[self.prob.mesh.free.ravel()] = anchor[:nf]
+        x_hat[self.prob.mesh.free.ravel()] = guess[:nf]
         x_hat = x_hat.reshape(-1, 3)
         vol = area_volume(self.prob.mesh, x_hat)[1]
         if np.isfinite(vol) and vol > 0:
             x_hat = x_hat * (V0 / vol) ** (1.0 / 3.0)
-        Ca_hat = float(anchor[-1])
+        Ca_hat = float(guess[-1])
         if not (np.isfinite(Ca_hat) and Ca_hat > 0):
             return None, f"predictor left Ca > 0 (Ca = {Ca_hat:.4g})"
-        start = (x_hat, Ca_hat, base.m)
+        start = (x_hat, Ca_hat, base.m if guess is anchor else float(guess[nf]))
         newton = gmres = 0
         for _ in range(2):
             # the second pass starts from the first's solution with the quadrature
@@ -434,10 +499,14 @@ class _Tracer:
                 return None, res.reason
             start = (c.unpack(c.z)[0], float(c.z[-1]), float(c.z[nf]))
         z = c.z
-        t, n_lin = c.tangent_at(z, tau)
-        self.count(0, n_lin)
         W = c.W
         chord = math.sqrt((z - base.z) @ (W * (z - base.z)))
+        if self.secant:
+            n_lin = 0
+            t = (z - base.z) * (math.copysign(1.0, sigma) / chord) if chord > 0 else tau
+        else:
+            t, n_lin = c.tangent_at(z, tau)
+            self.count(0, n_lin)
         turn = math.acos(min(1.0, max(-1.0, float(t @ (W * tau)))))
         if turn > MAX_TURN:
             return None, f"the tangent turned by {math.degrees(turn):.0f} degrees"
@@ -450,13 +519,14 @@ class _Tracer:
 
 
 def start_point(prob: Problem, x, Ca: float, direction: float, options: SolverOptions,
-                m: float = 0.0, verbose: bool = False) -> BranchPoint:
-    """The branch point of a steady state (x at Ca): its tangent oriented
-    towards increasing Ca (``direction`` > 0) or decreasing."""
+                m: float = 0.0, verbose: bool = False, exact: bool = True) -> BranchPoint:
+    """The branch point of a steady state (x at Ca): its tangent (``exact``:
+    with the residual's rule; else the cheap rule) oriented towards
+    increasing Ca (``direction`` > 0) or decreasing."""
     t0 = time.perf_counter()
     c = ArclengthCorrector(prob, x, Ca, None, None, options, verbose, m)
     z = c.pack(np.asarray(x, dtype=float), m)
-    t, n_lin = c.tangent_at(z, math.copysign(1.0, direction) * c.tangent)
+    t, n_lin = c.tangent_at(z, math.copysign(1.0, direction) * c.tangent, exact=exact)
     R, info = c.residual(z, c.p.plan(c.unpack(z)[0]), matrix=False)
     umax = float(np.abs(info["u"] + m * info["nu"]).max()) / max(Ca, 1e-12)
     return BranchPoint(Ca=float(Ca), s=0.0, dCa_ds=float(t[-1]), x=np.asarray(x, dtype=float),
@@ -532,13 +602,101 @@ def locate_fold(tracer: _Tracer, a: BranchPoint, b: BranchPoint, rtol: float = 1
                 bracket=((lo[1].Ca, lo[1].dCa_ds), (hi[1].Ca, hi[1].dCa_ds)), solves=solves)
 
 
+def locate_fold_secant(tracer: _Tracer, a: BranchPoint | None, b: BranchPoint,
+                       c: BranchPoint, rtol: float = 1e-5,
+                       max_iterations: int = FOLD_ITERATIONS) -> Fold:
+    """The fold at or near b, whose Ca is extreme among its neighbours a and c
+    on the branch (a None: b is the start, whose tangent points towards the
+    extremum).  Along sigma = <d, Z - Z_a>_W, d the unit chord from a to c,
+    Ca(sigma) is maximised (or minimised) by successive parabolic
+    interpolation, each point solved on the hyperplane sigma = const from a
+    quadratic predictor.  Ca* is the vertex of the parabola through the best
+    point and its neighbours, found when it changes by <= rtol Ca* and lies
+    within rtol Ca* of the best solved Ca."""
+    first = b if a is None else a
+    kind = "maximum" if b.dCa_ds > 0 else "minimum"
+    sign = 1.0 if kind == "maximum" else -1.0
+    tracer = _Tracer(tracer.prob, replace(tracer.opt, tol=min(tracer.opt.tol, FOLD_TOL)),
+                     tracer.verbose, counts=tracer, multiplier_tol=tracer.multiplier_tol,
+                     secant=True)
+    W = arc_weights(c.z.size - 2)
+    d = c.z - first.z
+    length = math.sqrt(d @ (W * d))
+    d = d / length
+    base = replace(first, tangent=d)
+    ends = [(0.0, first), (length, c)] if a is None else [
+        (0.0, a), (float((b.z - a.z) @ (W * d)), b), (length, c)]
+
+    def s_of(sigma):   # arclength of a new point: sigma mapped onto [s_first, s_c]
+        return first.s + sigma / length * (c.s - first.s)
+
+    def guess_at(sigma, pts):   # quadratic interpolation of Z in sigma, nearest points
+        near = sorted(pts, key=lambda q: abs(q[0] - sigma))[:3]
+        z = np.zeros_like(first.z)
+        for j, (sj, pj) in enumerate(near):
+            w = 1.0
+            for k, (sk, _) in enumerate(near):
+                if k != j:
+                    w *= (sigma - sk) / (sj - sk)
+            z += w * pj.z
+        return z
+
+    # the bracket, solved again at the tight tolerance on this family of hyperplanes
+    pts, solves = [], 0
+    for sigma, p in ends:
+        q, _ = tracer.correct(base, sigma, guess=p.z)
+        solves += 1
+        pts.append((sigma, replace(q, s=s_of(sigma)) if q is not None else p))
+    est, change = math.nan, math.inf
+    for _ in range(max_iterations):
+        pts.sort(key=lambda q: q[0])
+        g = [(sigma, sign * p.Ca) for sigma, p in pts]
+        i = max(range(len(g)), key=lambda k: g[k][1])
+        if 0 < i < len(g) - 1:
+            new = sign * parabola_extremum(*g[i - 1], *g[i], *g[i + 1])[1]
+            change = abs(new - est) if np.isfinite(est) else math.inf
+            est = new
+            if max(change, abs(est - pts[i][1].Ca)) <= rtol * abs(est):
+                break
+        sigma = next_parabolic_abscissa(g, i)
+        pt, why = tracer.correct(base, sigma, guess=guess_at(sigma, pts))
+        solves += 1
+        if pt is None:
+            if tracer.verbose:
+                print(f"  fold location: solve at sigma = {sigma:.4g} failed ({why})")
+            break
+        pts.append((sigma, replace(pt, s=s_of(sigma))))
+        if tracer.verbose:
+            print(f"  fold location: sigma = {sigma:.5g}, Ca = {pt.Ca:.8g}, Ca* ~ {est:.8g}")
+    pts.sort(key=lambda q: q[0])
+    g = [(sigma, sign * p.Ca) for sigma, p in pts]
+    i = max(range(len(g)), key=lambda k: g[k][1])
+    lo, hi = max(i - 1, 0), min(i + 1, len(g) - 1)
+    if hi - lo == 2:
+        s_star, f_star, curv = parabola_extremum(*g[lo], *g[lo + 1], *g[hi])
+        est = sign * f_star
+
+        def slope(sigma):   # dCa/dsigma of the parabola
+            return sign * 2.0 * curv * (sigma - s_star)
+    else:               # the extremum was never bracketed: an end is best
+        est, change = pts[i][1].Ca, abs(pts[hi][1].Ca - pts[lo][1].Ca)
+
+        def slope(sigma):
+            return (pts[hi][1].Ca - pts[lo][1].Ca) / (pts[hi][0] - pts[lo][0])
+    best = replace(pts[i][1], dCa_ds=slope(pts[i][0]))
+    err = max(change, abs(est - best.Ca))
+    return Fold(Ca=est, Ca_error=err, kind=kind, point=best,
+                bracket=((pts[lo][1].Ca, slope(pts[lo][0])), (pts[hi][1].Ca, slope(pts[hi][0]))),
+                solves=solves)
+
+
 def trace_branch(start: State, Ca_min: float = 0.0, Ca_max: float = math.inf,
                  direction: float = 1.0, ds: float = 0.05, ds_min: float = 1e-4,
                  ds_max: float = 0.5, max_points: int = 40, max_folds: int = 1,
                  after_fold: int = 3, locate: bool = True, fold_rtol: float = 1e-5,
                  options: SolverOptions | None = None, verbose: bool = False,
                  progress: bool = False, stop_at_fold: bool = False,
-                 witness: str | None = None) -> Branch:
+                 witness: str | None = None, tangents: str = "secant") -> Branch:
     """Trace the branch through the converged ``start`` by pseudo-arclength
     continuation, first towards increasing Ca (``direction`` > 0) or
     decreasing, on the start's mesh and quadrature rule.
@@ -552,15 +710,20 @@ def trace_branch(start: State, Ca_min: float = 0.0, Ca_max: float = math.inf,
     points, or when the step falls below ds_min.  With ``witness`` ("dense"
     or "eigen", see :func:`fold_witness`) each fold also records how nearly
     singular the Jacobian is at the start, at the two points that bracketed
-    the fold and at the point nearest it.
+    the fold and at the point nearest it.  ``tangents`` ("secant" or
+    "exact", see the module docstring) decides the step directions and how
+    folds are located.
     """
-    _check_trace(start, Ca_min, Ca_max, ds, ds_min, ds_max, max_points, witness)
+    _check_trace(start, Ca_min, Ca_max, ds, ds_min, ds_max, max_points, witness, tangents)
     opt = options or SolverOptions()
     prob = Problem.make(start.law, start.C, start.Ca, start.resolution, start.quadrature)
-    tracer = _Tracer(prob, opt, verbose)
-    branch = Branch(start.law, start.C, start.resolution, start.quadrature)
+    secant = tangents == "secant"
+    tracer = _Tracer(prob, opt, verbose, secant=secant)
+    branch = Branch(start.law, start.C, start.resolution, start.quadrature, tangents=tangents)
     here = start_point(prob, start.x, start.Ca, direction, opt,
-                       m=start.multiplier * max(start.Ca, 1e-12), verbose=verbose)
+                       m=start.multiplier * max(start.Ca, 1e-12), verbose=verbose,
+                       exact=not secant)
+    previous = None  # the point before ``here`` (the secant fold location needs it)
     branch.points.append(here)
     bar = None
     if progress:
@@ -595,8 +758,7 @@ def trace_branch(start: State, Ca_min: float = 0.0, Ca_max: float = math.inf,
             if left is not None:
                 left -= 1
             if np.sign(pt.dCa_ds) != np.sign(here.dCa_ds) and here.dCa_ds != 0.0:
-                fold = (locate_fold(tracer, here, pt, fold_rtol) if locate
-                        else _bracketed_fold(here, pt))
+                fold = _fold_at(tracer, previous, here, pt, locate, fold_rtol)
                 if witness is not None:
                     for q in (branch.points[0], here, pt, fold.point):
                         fold.witness[q.Ca] = fold_witness(prob, q.x, q.Ca, witness)
@@ -608,7 +770,7 @@ def trace_branch(start: State, Ca_min: float = 0.0, Ca_max: float = math.inf,
                     break
                 if len(branch.folds) >= max_folds:
                     left = after_fold
-            here = pt
+            previous, here = here, pt
             if not Ca_min <= pt.Ca <= Ca_max:
                 branch.reason = f"Ca = {pt.Ca:.6g} outside [{Ca_min:g}, {Ca_max:g}]"
                 break
@@ -619,7 +781,9 @@ def trace_branch(start: State, Ca_min: float = 0.0, Ca_max: float = math.inf,
     return branch
 
 
-def _check_trace(start, Ca_min, Ca_max, ds, ds_min, ds_max, max_points, witness):
+def _check_trace(start, Ca_min, Ca_max, ds, ds_min, ds_max, max_points, witness, tangents):
+    if tangents not in TANGENTS:
+        raise ValueError(f"tangents must be one of {', '.join(TANGENTS)}, got {tangents!r}")
     if witness is not None and witness not in WITNESSES:
         raise ValueError(f"witness must be None or one of {', '.join(WITNESSES)}, got "
                          f"{witness!r}")
@@ -636,11 +800,24 @@ def _check_trace(start, Ca_min, Ca_max, ds, ds_min, ds_max, max_points, witness)
         raise ValueError(f"need 0 <= Ca_min < Ca_max, got {Ca_min}, {Ca_max}")
 
 
+def _fold_at(tracer: _Tracer, previous, here: BranchPoint, pt: BranchPoint, locate: bool,
+             rtol: float = 1e-5) -> Fold:
+    """The fold detected between ``here`` and ``pt`` (``previous`` the point
+    before ``here``): located as the tracer's directions allow, or only
+    bracketed."""
+    if not locate:
+        return _bracketed_fold(here, pt)
+    if tracer.secant:
+        return locate_fold_secant(tracer, previous, here, pt, rtol)
+    return locate_fold(tracer, here, pt, rtol)
+
+
 def _bracketed_fold(a: BranchPoint, b: BranchPoint) -> Fold:
     """A fold known only by its bracketing points (not located)."""
     top = a.dCa_ds > 0
-    return Fold(Ca=max(a.Ca, b.Ca) if top else min(a.Ca, b.Ca), Ca_error=abs(b.Ca - a.Ca),
-                kind="maximum" if top else "minimum", point=b,
+    nearer = a if (a.Ca >= b.Ca) == top else b
+    return Fold(Ca=nearer.Ca, Ca_error=abs(b.Ca - a.Ca),
+                kind="maximum" if top else "minimum", point=nearer,
                 bracket=((a.Ca, a.dCa_ds), (b.Ca, b.dCa_ds)), solves=0)
 
 
@@ -655,16 +832,22 @@ def _next_step(ds: float, pt: BranchPoint, ds_max: float) -> float:
 
 def continue_to(prob: Problem, x0, Ca0: float, target: float, options: SolverOptions,
                 verbose: bool = False, m0: float = 0.0, ds_max: float = 0.5,
-                ds_min: float = 1e-4, max_solves: int = 200) -> SolveResult:
+                ds_min: float = 1e-4, max_solves: int = 200,
+                tangents: str = "secant") -> SolveResult:
     """From the steady x0 at Ca0 to the steady state at ``target`` along
     the branch, by pseudo-arclength steps (the last one a Newton solve at
     Ca = target from the tangent predictor).  When the branch turns back
     first, the fold is located and the result fails with its Ca* (the
     state returned is the one nearest the fold).  The result counts the
-    work of every solve."""
+    work of every solve.  ``tangents`` as for :func:`trace_branch`."""
+    if tangents not in TANGENTS:
+        raise ValueError(f"tangents must be one of {', '.join(TANGENTS)}, got {tangents!r}")
     direction = math.copysign(1.0, target - Ca0)
-    tracer = _Tracer(prob, options, verbose)
-    here = start_point(prob, x0, Ca0, direction, options, m=m0, verbose=verbose)
+    secant = tangents == "secant"
+    tracer = _Tracer(prob, options, verbose, secant=secant)
+    here = start_point(prob, x0, Ca0, direction, options, m=m0, verbose=verbose,
+                       exact=not secant)
+    previous = None
     tracer.linear_iterations += here.linear_iterations
 
     def result(pt, converged, reason):
@@ -697,12 +880,12 @@ def continue_to(prob: Problem, x0, Ca0: float, target: float, options: SolverOpt
             if pt is None:
                 ds *= 0.5
             elif np.sign(pt.dCa_ds) != np.sign(here.dCa_ds):
-                fold = locate_fold(tracer, here, pt)
+                fold = _fold_at(tracer, previous, here, pt, True)
                 return result(fold.point, False,
                               f"fold at Ca* = {fold.Ca:.6g} (+- {fold.Ca_error:.1e}): the "
                               f"branch turns back before Ca = {target:g}")
             else:
-                here = pt
+                previous, here = here, pt
                 ds = _next_step(ds, pt, ds_max)
                 continue
         if ds < ds_min:
