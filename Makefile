@@ -4,7 +4,7 @@ VENV    ?= .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
-.PHONY: install demo test test-slow lint bench bench-evolve reach tip-resolution edge-fit data table convergence convergence-orders convergence-tip reach-table branch-ends mesh-options quadrature stability figures book clean
+.PHONY: install demo test test-slow lint bench bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-orders convergence-tip reach-table branch-ends mesh-options quadrature stability figures book clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -53,6 +53,14 @@ edge-fit: $(STAMP)
 ## bench: single-threaded benchmarks (numbers quoted in notes)
 bench: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python benchmarks/bench_solver.py
+
+## bench-arclength: a branch traced through its fold, secant directions against exact tangents
+bench-arclength: $(STAMP)
+	NUMBA_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 $(BIN)/python benchmarks/bench_arclength.py
+
+## bench-stability: the rightmost eigenvalues of one state, Davidson against ARPACK (one core)
+bench-stability: $(STAMP)
+	NUMBA_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 $(BIN)/python benchmarks/bench_stability.py
 
 ## bench-evolve: time to a steady state from the sphere, evolve against solve (one core)
 bench-evolve: $(STAMP)

@@ -172,14 +172,15 @@ def _cmd_stability(args) -> int:
     if not st.converged:
         raise CLIError(f"{args.state}: the state did not converge ({st.reason}); "
                        "linear stability needs a steady state")
-    r = leading_modes(st, k=args.k, sigma=args.sigma)
+    r = leading_modes(st, k=args.k, sigma=args.sigma, method=args.method)
     if vtk:
         st.to_vtk(vtk, fields={f"mode_{i}": r.modes[i].real for i in range(len(r.eigenvalues))})
     out = dict(law=st.law, C=st.C, Ca=st.Ca, resolution=list(st.resolution.as_tuple()),
                eigenvalues_re=[float(v.real) for v in r.eigenvalues],
                eigenvalues_im=[float(v.imag) for v in r.eigenvalues],
                growth_rate_G=r.growth_rate_G, stable=r.stable,
-               eigen_residuals=[float(v) for v in r.residuals], products=r.matvecs)
+               eigen_residuals=[float(v) for v in r.residuals], products=r.matvecs,
+               method=args.method)
     if args.json:
         print(_json(out))
     else:
@@ -205,7 +206,8 @@ def _stability_table(args) -> int:
     try:
         df = stability_table(args.state, out, k=args.k, branches=args.branch,
                              every=args.every, vtk_dir=args.vtk_dir, jobs=args.jobs,
-                             progress=progress, errors=errors, sigma=args.sigma)
+                             progress=progress, errors=errors, sigma=args.sigma,
+                             method=args.method)
     except (ValueError, FileNotFoundError) as exc:
         raise CLIError(str(exc)) from exc
     for f, why in errors:
@@ -450,6 +452,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "the rightmost")
     b.add_argument("--vtk", default=None, help="write the state with its modes as point "
                    "data (mode_0 the least stable) for ParaView (.vtu/.vtk)")
+    b.add_argument("--method", choices=("davidson", "arnoldi"), default="davidson",
+                   help="eigen solver: Davidson preconditioned by the dense approximate "
+                        "Jacobian (the default; one product per search direction) or ARPACK "
+                        "(regular mode, then shift-invert with inner GMRES solves)")
     b.add_argument("--json", action="store_true")
     b.add_argument("--out", default=None, help="with a sweep folder: the table (.parquet), "
                    "resumed if it exists")

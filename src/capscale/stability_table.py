@@ -31,9 +31,11 @@ def file_hash(path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
 
 
-def stability_row(path, k: int = 4, vtk=None, sigma: float | None = None) -> dict:
+def stability_row(path, k: int = 4, vtk=None, sigma: float | None = None,
+                  method: str = "davidson") -> dict:
     """The stability row of one steady state file (and its modes as VTK):
-    the k rightmost eigenvalues, or with ``sigma`` the k nearest it."""
+    the k rightmost eigenvalues, or with ``sigma`` the k nearest it, by the
+    eigen solver ``method`` of :func:`~capscale.solver.stability.leading_modes`."""
     from .solver.stability import leading_modes
     from .solver.state import State
 
@@ -41,7 +43,7 @@ def stability_row(path, k: int = 4, vtk=None, sigma: float | None = None) -> dic
     st = State.load(path)
     if not st.converged:
         raise ValueError(f"{path}: not a steady state ({st.reason})")
-    r = leading_modes(st, k=k, sigma=sigma)
+    r = leading_modes(st, k=k, sigma=sigma, method=method)
     if vtk is not None:
         fields = {}
         for i, mode in enumerate(r.modes):
@@ -57,7 +59,7 @@ def stability_row(path, k: int = 4, vtk=None, sigma: float | None = None) -> dic
                 eigenvalues_re=[float(v.real) for v in lam],
                 eigenvalues_im=[float(v.imag) for v in lam],
                 eigen_residual=float(np.max(r.residuals)), products=int(r.matvecs),
-                k=int(k), sigma=np.nan if sigma is None else float(sigma),
+                k=int(k), sigma=np.nan if sigma is None else float(sigma), method=method,
                 seconds=time.perf_counter() - t0, version=__version__)
 
 
@@ -65,10 +67,10 @@ def _job(args):
     """(file, hash, row or None, error or None) of one state, in a worker."""
     from .sweep import _set_threads
 
-    path, rel, h, k, vtk, sigma, threads = args
+    path, rel, h, k, vtk, sigma, method, threads = args
     _set_threads(threads)
     try:
-        return rel, h, stability_row(path, k, vtk, sigma), None
+        return rel, h, stability_row(path, k, vtk, sigma, method), None
     except Exception as exc:  # noqa: BLE001 - reported per state, the table goes on
         return rel, h, None, f"{type(exc).__name__}: {exc}"
 
@@ -82,40 +84,20 @@ def _write_atomic(df, path: Path) -> None:
 
 def stability_table(out, table, k: int = 4, branches=None, every: int = 1, vtk_dir=None,
                     jobs: int = 1, progress: bool = False, errors: list | None = None,
-                    sigma: float | None = None):
+                    sigma: float | None = None, method: str = "davidson"):
     """Compute (or resume) the stability table of the sweep folder ``out``
     into the parquet file ``table``; returns it as a DataFrame sorted by
     (law, C, Ca).  ``branches`` restricts it to those branch folders,
     ``every`` takes every n-th state of each branch (by Ca; the last always),
     ``jobs`` states are computed at once in worker processes; with ``sigma``
-    the rows hold the k eigenvalues nearest sigma, not the rightmost.  States that
+    the rows hold the k eigenvalues nearest sigma, not the rightmost; ``method`` is
+    the eigen solver (a row made by another is recomputed).  States that
     fail are appended to ``errors`` as (file, reason) and left out."""
     import pandas as pd
 
-    if not (isinstance(k, (int, np.integer)) and k >= 1):
-        raise ValueError(f"k must be a positive integer, got {k!r}")
-    if not (isinstance(every, (int, np.integer)) and every >= 1):
-        raise ValueError(f"every must be a positive integer, got {every!r}")
-    if not (isinstance(jobs, (int, np.integer)) and jobs >= 1):
-        raise ValueError(f"jobs must be a positive integer, got {jobs!r}")
+    _check_arguments(k, every, jobs, method)
     out, table = Path(out), Path(table)
-    if not out.is_dir():
-        raise FileNotFoundError(f"{out}: no such sweep folder")
-    folders = sorted(p for p in out.iterdir() if p.is_dir())
-    if branches:
-        unknown = set(branches) - {p.name for p in folders}
-        if unknown:
-            raise ValueError(f"no branch folder(s) {sorted(unknown)} in {out}")
-        folders = [p for p in folders if p.name in branches]
-    files = []
-    for p in folders:
-        fs = sorted(p.glob("Ca_*.npz"), key=lambda f: float(f.stem[3:]))
-        picked = fs[::every]
-        if fs and fs[-1] not in picked:
-            picked.append(fs[-1])
-        files += picked
-    if not files:
-        raise FileNotFoundError(f"{out}: no states (Ca_*.npz) in its branch folders")
+    files = _pick_files(out, branches, every)
     old = pd.read_parquet(table) if table.is_file() else pd.DataFrame(columns=[KEY])
     done = {r[KEY]: r for r in old.to_dict("records")}
     rows, todo = [], []
@@ -124,11 +106,12 @@ def stability_table(out, table, k: int = 4, branches=None, every: int = 1, vtk_d
         h = file_hash(f)
         r = done.get(rel)
         if r is not None and r.get("hash") == h and r.get("version") == __version__ \
-                and r.get("k") == k and _same_sigma(r.get("sigma"), sigma):
+                and r.get("k") == k and _same_sigma(r.get("sigma"), sigma) \
+                and r.get("method", "arnoldi") == method:
             rows.append(r)
         else:
             vtk = None if vtk_dir is None else Path(vtk_dir) / f.parent.name / f"{f.stem}.vtu"
-            todo.append((str(f), rel, h, k, None if vtk is None else str(vtk), sigma,
+            todo.append((str(f), rel, h, k, None if vtk is None else str(vtk), sigma, method,
                          None if jobs == 1 else max(1, (os.cpu_count() or 1) // jobs)))
     bar = None
     if progress:
@@ -164,6 +147,39 @@ def stability_table(out, table, k: int = 4, branches=None, every: int = 1, vtk_d
     df = _frame(rows)
     _write_atomic(df, table)
     return df
+
+
+def _check_arguments(k, every, jobs, method) -> None:
+    from .solver.stability import METHODS
+
+    for name, v in (("k", k), ("every", every), ("jobs", jobs)):
+        if not (isinstance(v, (int, np.integer)) and v >= 1):
+            raise ValueError(f"{name} must be a positive integer, got {v!r}")
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+
+
+def _pick_files(out: Path, branches, every: int) -> list:
+    """The state files of the sweep folder ``out``: every n-th of each branch
+    folder (by Ca; the last always), only ``branches`` when given."""
+    if not out.is_dir():
+        raise FileNotFoundError(f"{out}: no such sweep folder")
+    folders = sorted(p for p in out.iterdir() if p.is_dir())
+    if branches:
+        unknown = set(branches) - {p.name for p in folders}
+        if unknown:
+            raise ValueError(f"no branch folder(s) {sorted(unknown)} in {out}")
+        folders = [p for p in folders if p.name in branches]
+    files = []
+    for p in folders:
+        fs = sorted(p.glob("Ca_*.npz"), key=lambda f: float(f.stem[3:]))
+        picked = fs[::every]
+        if fs and fs[-1] not in picked:
+            picked.append(fs[-1])
+        files += picked
+    if not files:
+        raise FileNotFoundError(f"{out}: no states (Ca_*.npz) in its branch folders")
+    return files
 
 
 def _same_sigma(old, new) -> bool:

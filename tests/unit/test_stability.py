@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from capscale.solver.problem import Problem
-from capscale.solver.stability import (approximate_jacobian, dense_jacobian, jacobian_operator,
-                                       leading_modes)
+from capscale.solver.stability import (approximate_jacobian, davidson_eigenpairs,
+                                       dense_jacobian, jacobian_operator, leading_modes)
 from capscale.solver.surface import area_volume
 
 
@@ -17,13 +17,14 @@ def _rest_sphere(order):
     return prob, x * (4 * np.pi / 3 / area_volume(prob.mesh, x)[1]) ** (1 / 3)
 
 
-def test_matrix_free_eigenvalues_equal_the_dense_jacobians():
-    """Order 4: the 6 eigenvalues of J nearest 0 by shift-invert Arnoldi on
+@pytest.mark.parametrize("method", ["davidson", "arnoldi"])
+def test_matrix_free_eigenvalues_equal_the_dense_jacobians(method):
+    """Order 4: the 6 eigenvalues of J nearest 0 by either eigen solver on
     central-difference products are those of the dense Jacobian."""
     prob, x = _rest_sphere(4)
     dense = np.linalg.eigvals(dense_jacobian(prob, x))
     dense = dense[np.argsort(np.abs(dense))][:6]
-    r = leading_modes(x, k=6, sigma=0.0, prob=prob)
+    r = leading_modes(x, k=6, sigma=0.0, prob=prob, method=method)
     # the inner GMRES stops at 1e-7 on a nearly singular J: agreement to ~5e-6
     assert np.sort(r.eigenvalues.real) == pytest.approx(np.sort(dense.real), rel=1e-4)
     assert r.residuals.max() < 1e-4
@@ -49,3 +50,56 @@ def test_leading_modes_rejects_bad_input():
         leading_modes(x, k=0, prob=prob)
     with pytest.raises(ValueError, match="give a State"):
         leading_modes(x, k=2)
+
+
+def _test_matrix(n=120, seed=5):
+    """A nonsymmetric matrix with a known spectrum: real eigenvalues spread
+    over [-50, -0.5], three complex pairs among the rightmost, and a copy
+    with every entry perturbed by 2 % (random) as the approximation P."""
+    rng = np.random.default_rng(seed)
+    lam = -np.geomspace(0.5, 50.0, n)
+    B = np.diag(lam)
+    for i, (re, im) in enumerate([(0.3, 0.7), (-0.2, 1.5), (-0.9, 0.2)]):
+        j = 2 * i
+        B[j:j + 2, j:j + 2] = [[re, im], [-im, re]]
+    S = np.eye(n) + 0.3 * rng.standard_normal((n, n)) / np.sqrt(n)
+    J = S @ B @ np.linalg.inv(S)
+    P = J * (1.0 + 0.02 * rng.standard_normal((n, n)))
+    return J, P
+
+
+@pytest.mark.parametrize("sigma", [None, -5.0])
+def test_davidson_finds_the_wanted_eigenvalues_of_a_known_spectrum(sigma):
+    J, P = _test_matrix()
+    exact = np.linalg.eigvals(J)
+    k = 5
+    want = (exact[np.argsort(-exact.real)][:k] if sigma is None
+            else exact[np.argsort(np.abs(exact - sigma))][:k])
+    vals, vecs, products, rel = davidson_eigenpairs(lambda v: J @ v, P, k, sigma, tol=1e-9)
+    assert rel.max() <= 1e-9
+    got = sorted(vals, key=lambda z: (round(z.real, 6), z.imag))
+    assert got == pytest.approx(sorted(want, key=lambda z: (round(z.real, 6), z.imag)),
+                                abs=1e-7)
+    # each is an eigenpair of J itself, not of P
+    for lam, u in zip(vals, vecs.T, strict=True):
+        assert np.linalg.norm(J @ u - lam * u) <= 1e-8 * abs(lam) * np.linalg.norm(u)
+    # fewer products than the dense J would take
+    assert products < J.shape[0]
+
+
+def test_davidson_and_arnoldi_agree_on_a_stressed_capsule():
+    """Order 4, Skalak C = 1 at Ca = 0.05 (compressed at the top, growing
+    modes): the four rightmost eigenvalues by the Davidson iteration equal
+    ARPACK's (regular mode, then shift-invert), with far fewer products
+    (measured: 46 against 406)."""
+    from capscale.solver.steady import solve
+
+    st = solve("skalak", 1.0, 0.05, resolution=4)
+    assert st.converged
+    d = leading_modes(st, k=4, method="davidson", tol=1e-7)
+    a = leading_modes(st, k=4, method="arnoldi")
+    assert d.eigenvalues == pytest.approx(a.eigenvalues, rel=1e-5)
+    assert d.rightmost.real > 0 and d.residuals.max() <= 1e-7
+    assert d.matvecs < a.matvecs
+    with pytest.raises(ValueError, match="method must be"):
+        leading_modes(st, k=2, method="lanczos")

@@ -8,13 +8,14 @@ the least stable mode is the eigenvector of the rightmost eigenvalue.
 
 J is applied matrix-free by central differences of the full rate (the
 residual's own quadrature, plan frozen at x*; not the cheap rule of the
-Newton Jacobian), and its eigenvalues nearest a shift sigma are found by
-shift-invert Arnoldi (:func:`scipy.sparse.linalg.eigs`), each inverse applied
-by GMRES preconditioned with the LU factors of the dense approximation
-P_n (Ca E - A K/8pi) - k n g^T/(g . n) - sigma I (P_n the projection of the
-volume multiplier, g = dV/dx).  The volume mode is moved to -k with a large
-volume relaxation k (STABILITY_VOLUME_RELAXATION), far left of the modes of
-interest.
+Newton Jacobian).  Its rightmost eigenvalues (or those nearest a shift
+sigma) are found by a Davidson iteration preconditioned with the dense
+approximation P = P_n (Ca E - A K/8pi) - k n g^T/(g . n) (P_n the projection
+of the volume multiplier, g = dV/dx; J without the shape derivative of the
+Stokes operator), or by ARPACK (:func:`scipy.sparse.linalg.eigs`) with
+shift-invert, each inverse applied by GMRES preconditioned with P - sigma I.
+The volume mode is moved to -k with a large volume relaxation k
+(STABILITY_VOLUME_RELAXATION), far left of the modes of interest.
 
 Rates are in Gs/(mu a) (the elastic unit of dynamics.py); ``growth_rate_G`` is
 the rightmost real part in units of G (= rate / Ca).  Modes that break the
@@ -39,6 +40,11 @@ from .surface import element_geometry, nodal_normals, volume_gradient
 STABILITY_VOLUME_RELAXATION = 1e2
 # relative step of the central-difference Jacobian products (error ~ step^2)
 CENTRAL_EPS = 1e-7
+# the Davidson iteration stops at this relative residual |J u - theta u|/|theta u|
+# (the central-difference products are linear only to ~1e-9 .. 1e-11)
+DAVIDSON_TOL = 1e-7
+# ARPACK's tolerance (on its Ritz estimates; the true residuals come out ~1e-6)
+ARNOLDI_TOL = 1e-8
 
 
 @dataclass
@@ -122,14 +128,116 @@ def approximate_jacobian(prob: Problem, x: np.ndarray, kin: Kinematics) -> np.nd
     return Ju - np.outer(n, g @ Ju) / gn - kin.volume_relaxation * np.outer(n, g) / gn
 
 
-def leading_modes(state, k: int = 6, sigma: float | None = None, tol: float = 1e-8,
-                  inner_tol: float = 1e-7, prob: Problem | None = None) -> StabilityResult:
+def _orthonormal_columns(V: np.ndarray, basis: np.ndarray | None, drop: float = 1e-8):
+    """The columns of V made orthonormal to ``basis`` and to each other (two
+    passes of Gram-Schmidt, columns that fall below ``drop`` of their norm
+    discarded: a conjugate pair gives its real span once)."""
+    out = []
+    for v in V.T:
+        v = v.copy()
+        n0 = np.linalg.norm(v)
+        if n0 == 0.0:
+            continue
+        for _ in range(2):
+            if basis is not None and basis.shape[1]:
+                v -= basis @ (basis.T @ v)
+            for q in out:
+                v -= q * (q @ v)
+        nv = np.linalg.norm(v)
+        if nv > drop * n0:
+            out.append(v / nv)
+    return np.column_stack(out) if out else np.zeros((V.shape[0], 0))
+
+
+def _real_span(Z: np.ndarray) -> np.ndarray:
+    """Real and imaginary parts of complex columns, side by side."""
+    return np.column_stack([Z.real, Z.imag]) if np.iscomplexobj(Z) else Z
+
+
+def davidson_eigenpairs(matvec, P: np.ndarray, k: int, sigma: float | None = None,
+                        tol: float = 1e-6, start: int | None = None, max_basis: int = 80,
+                        max_products: int = 2000):
+    """The k rightmost eigenpairs of an operator J (``matvec``), or the k
+    nearest ``sigma``, by a generalised Davidson iteration preconditioned with
+    a dense approximation P of J.
+
+    The search space starts from the ``start`` eigenvectors of P wanted in the
+    same sense (default 2k + 8; P is diagonalised once, P = S L S^-1) and grows
+    by the correction t = (P - theta)^-1 r of each unconverged Ritz pair
+    (theta, u), r = J u - theta u; converged when |r| <= tol |theta| |u| for
+    all k.  The space is real (complex vectors enter by their real and
+    imaginary parts), so conjugate pairs come together.  Returns (values,
+    vectors, products, relative residuals), values sorted by decreasing real
+    part."""
+    n = P.shape[0]
+    lam, S = sla.eig(P)
+    lu_S = sla.lu_factor(S, check_finite=False)
+
+    def rank(values):
+        return np.argsort(-values.real) if sigma is None else np.argsort(np.abs(values - sigma))
+
+    def correction(r, theta):
+        c = sla.lu_solve(lu_S, r.astype(complex), check_finite=False)
+        d = lam - theta
+        d[np.abs(d) < 1e-12 * (1.0 + abs(theta))] = 1e-12 * (1.0 + abs(theta))
+        return S @ (c / d)
+
+    m0 = min(n - 1, 2 * k + 8 if start is None else start)
+    V = _orthonormal_columns(_real_span(S[:, rank(lam)[:m0]]), None)
+    W = np.column_stack([matvec(v) for v in V.T])
+    products = V.shape[1]
+    while True:
+        if sigma is None:       # Ritz values: the rightmost are exterior
+            theta, Y = sla.eig(V.T @ W)
+            pick = rank(theta)[:k]
+        else:                   # harmonic Ritz values: interior ones near sigma
+            Ws = W - sigma * V
+            mu, Y = sla.eig(Ws.T @ Ws, Ws.T @ V)
+            ok = np.isfinite(mu)
+            mu, Y = mu[ok], Y[:, ok]
+            pick = np.argsort(np.abs(mu))[:k]
+        Y = Y[:, pick]
+        U, JU = V @ Y, W @ Y
+        # Rayleigh quotients of the (harmonic) Ritz vectors
+        theta = np.einsum("ij,ij->j", U.conj(), JU) / np.einsum("ij,ij->j", U.conj(), U)
+        R = JU - U * theta
+        rel = np.linalg.norm(R, axis=0) / (np.maximum(np.abs(theta), 1e-300)
+                                          * np.linalg.norm(U, axis=0))
+        if np.all(rel <= tol) or products >= max_products:
+            return theta, U, products, rel
+        if V.shape[1] + 2 * k > max_basis:   # restart on the wanted Ritz vectors
+            V = _orthonormal_columns(_real_span(U), None)
+            W = np.column_stack([matvec(v) for v in V.T])
+            products += V.shape[1]
+        T = np.column_stack([correction(R[:, i], theta[i]) for i in range(k) if rel[i] > tol])
+        T = _orthonormal_columns(_real_span(T), V)
+        if T.shape[1] == 0:
+            return theta, U, products, rel
+        V = np.column_stack([V, T])
+        W = np.column_stack([W, np.column_stack([matvec(t) for t in T.T])])
+        products += T.shape[1]
+
+
+METHODS = ("davidson", "arnoldi")
+
+
+def leading_modes(state, k: int = 6, sigma: float | None = None, tol: float | None = None,
+                  inner_tol: float = 1e-7, prob: Problem | None = None,
+                  method: str = "davidson") -> StabilityResult:
     """The k rightmost eigenvalues of J (units Gs/(mu a)), or with ``sigma``
     the k nearest sigma, sorted by decreasing real part, with their modes, for
     a steady ``state`` (a State, or its node positions with ``prob``).
 
-    Rightmost: ARPACK in regular mode (which='LR') on the products, then
-    refined by shift-invert about the rightmost value found.  Shift-invert
+    ``method="davidson"`` (the default): :func:`davidson_eigenpairs`,
+    preconditioned by the dense approximation of J (one product per new
+    search direction, no inner solves), to the relative residual ``tol``
+    (default DAVIDSON_TOL; harmonic Ritz values with ``sigma``).  Measured at order 6, Skalak C = 1,
+    Ca = 0.05, the four rightmost: 42 products against ARPACK's 593, 39 s
+    against 439 s on a loaded machine, the same eigenvalues to 6 digits.
+
+    ``method="arnoldi"``: ARPACK in regular mode (which='LR') on the products,
+    then refined by shift-invert about the rightmost value found (ARPACK's
+    ``tol``, default ARNOLDI_TOL).  Shift-invert
     alone about 0 is not enough: it returns the eigenvalues nearest 0, and a
     compressed membrane has growing modes far from it (measured: Skalak C = 1,
     Ca = 0.05, order 6: nearest 0 the largest is +0.054, the rightmost +0.79)."""
@@ -148,6 +256,13 @@ def leading_modes(state, k: int = 6, sigma: float | None = None, tol: float = 1e
     n = J.shape[0]
     if k >= n - 1:
         raise ValueError(f"k = {k} eigenvalues need more than {n} free coordinates")
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    if method == "davidson":
+        P = approximate_jacobian(prob, x, kin)
+        vals, vecs, products, res = davidson_eigenpairs(J.matvec, P, k, sigma,
+                                                        DAVIDSON_TOL if tol is None else tol)
+        return _result(prob, kin, vals, vecs, np.nan if sigma is None else sigma, products, res)
     regular = 0
     if sigma is None:
         counted = [0]
@@ -177,13 +292,23 @@ def leading_modes(state, k: int = 6, sigma: float | None = None, tol: float = 1e
         return w
 
     OPinv = spla.LinearOperator((n, n), matvec=inverse, dtype=float)
-    vals, vecs = spla.eigs(J, k=k, sigma=sigma, OPinv=OPinv, tol=tol, which="LM")
+    vals, vecs = spla.eigs(J, k=k, sigma=sigma, OPinv=OPinv,
+                           tol=ARNOLDI_TOL if tol is None else tol, which="LM")
     order = np.argsort(-vals.real)
     vals, vecs = vals[order], vecs[:, order]
     res = np.array([np.linalg.norm(J.matvec(vecs[:, i]) - vals[i] * vecs[:, i])
                     / max(abs(vals[i]), 1e-300) / np.linalg.norm(vecs[:, i]) for i in range(k)])
+    return _result(prob, kin, vals, vecs, sigma, regular + count[0], res)
+
+
+def _result(prob, kin, vals, vecs, sigma, products, res) -> StabilityResult:
+    """Eigenpairs on the free coordinates as a StabilityResult (rightmost
+    first, modes as nodal fields of unit max-norm)."""
+    order = np.argsort(-vals.real, kind="stable")
+    vals, vecs, res = vals[order], vecs[:, order], np.asarray(res)[order]
+    k = vals.size
     modes = np.zeros((k, prob.mesh.n_nodes * 3), dtype=complex)
     modes[:, kin.free] = vecs.T
     modes /= np.abs(modes).max(axis=1, keepdims=True)
     return StabilityResult(prob.law, prob.C, prob.Ca, vals, modes.reshape(k, -1, 3), sigma,
-                           regular + count[0], res)
+                           products, res)
