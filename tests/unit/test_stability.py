@@ -87,11 +87,15 @@ def test_davidson_finds_the_wanted_eigenvalues_of_a_known_spectrum(sigma):
     assert products < J.shape[0]
 
 
+@pytest.mark.slow
 def test_davidson_and_arnoldi_agree_on_a_stressed_capsule():
     """Order 4, Skalak C = 1 at Ca = 0.05 (compressed at the top, growing
     modes): the four rightmost eigenvalues by the Davidson iteration equal
     ARPACK's (regular mode, then shift-invert), with far fewer products
-    (measured: 46 against 406)."""
+    (measured: 46 against 406; slow: ARPACK's regular mode took 124 s of the
+    test on a loaded machine).  The fast suite checks both solvers against the
+    dense Jacobian, and Davidson against the time evolution
+    (tests/validation/test_stability.py)."""
     from capscale.solver.steady import solve
 
     st = solve("skalak", 1.0, 0.05, resolution=4)
