@@ -50,6 +50,8 @@ def test_leading_modes_rejects_bad_input():
         leading_modes(x, k=0, prob=prob)
     with pytest.raises(ValueError, match="give a State"):
         leading_modes(x, k=2)
+    with pytest.raises(ValueError, match="method must be"):
+        leading_modes(x, k=2, prob=prob, method="lanczos")
 
 
 def _test_matrix(n=120, seed=5):
@@ -105,5 +107,3 @@ def test_davidson_and_arnoldi_agree_on_a_stressed_capsule():
     assert d.eigenvalues == pytest.approx(a.eigenvalues, rel=1e-5)
     assert d.rightmost.real > 0 and d.residuals.max() <= 1e-7
     assert d.matvecs < a.matvecs
-    with pytest.raises(ValueError, match="method must be"):
-        leading_modes(st, k=2, method="lanczos")
