@@ -330,7 +330,8 @@ def run_branch(branch: Branch, out, retry_failed: bool = False, threads: int | N
                     fill_below(st)
                 continue
         if prev is None and branch.start is not None and Ca < branch.start - 1e-12:
-            below.append(Ca)  # reached later by continuation down from `start`
+            if round(Ca, 10) not in failed_down:   # a recorded failure downwards stays
+                below.append(Ca)  # reached later by continuation down from `start`
             continue
         if round(Ca, 10) in failed_ca:
             if prev is None:  # failed from the sphere: the branch may start higher, and

@@ -131,6 +131,39 @@ def test_branch_start_that_fails_from_the_sphere_is_filled_downwards(tmp_path, m
     assert json.loads((tmp_path / "skalak_C1" / "failures.json").read_text()) == []
 
 
+def test_a_point_below_start_that_failed_downwards_is_not_retried(tmp_path, monkeypatch):
+    """A branch that starts above its lowest grid point and recorded a failure
+    on the way down: resuming it loads its states and solves nothing (the
+    failure stays), unless asked to retry."""
+    import dataclasses
+
+    import capscale.solver.steady as steady
+    from capscale.sweep import run_branch
+
+    real = steady.solve
+    calls = []
+
+    def failing_below(law, C, Ca, initial=None, **kw):
+        calls.append(Ca)
+        st = real(law, C, Ca, initial=initial, **kw)
+        if Ca == 0.01:   # pretend the continuation down to 0.01 has no steady state
+            st = dataclasses.replace(st, converged=False, reason="forced failure")
+        return st
+
+    monkeypatch.setattr(steady, "solve", failing_below)
+    (b,) = parse_spec({"resolution": TINY, "branch": [
+        dict(law="skalak", C=1.0, Ca_values=[0.01, 0.015, 0.02], start=0.015)]})
+    first = run_branch(b, tmp_path)
+    assert first["solved"] == 2 and calls == [0.015, 0.01, 0.02]
+    fails = json.loads((tmp_path / "skalak_C1" / "failures.json").read_text())
+    assert [(f["Ca"], f["direction"]) for f in fails] == [(0.01, "down")]
+    calls.clear()
+    again = run_branch(b, tmp_path)
+    assert calls == [] and again["loaded"] == 2 and again["solved"] == 0
+    run_branch(b, tmp_path, retry_failed=True)
+    assert calls == [0.01]
+
+
 def test_branch_start_above_the_lowest_grid_point(tmp_path):
     from capscale.sweep import run_branch
 
