@@ -10,11 +10,11 @@ Newton and GMRES counts, Ca* and its error, and the ratio of the times.
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import time
 
 import capscale
+from _report import report   # benchmarks/ is on the path as a script
 from capscale.solver.arclength import trace_branch
 
 
@@ -48,11 +48,7 @@ def main(argv=None):
                     f"{mode}_fold_Ca": fold.Ca if fold else float("nan"),
                     f"{mode}_fold_Ca_error": fold.Ca_error if fold else float("nan")})
     out["ratio_exact_over_secant"] = out["exact_s"] / out["secant_s"]
-    for k, v in out.items():
-        print(f"{k:>24s}: {v:.7g}" if isinstance(v, float) else f"{k:>24s}: {v}")
-    if a.json:
-        with open(a.json, "w") as fh:
-            json.dump(out, fh, indent=1)
+    report(out, a.json, digits=7, width=24)
 
 
 if __name__ == "__main__":

@@ -12,11 +12,11 @@ stability limit of the membrane's shortest modes.
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import time
 
 import capscale
+from _report import report   # benchmarks/ is on the path as a script
 from capscale.analysis.measure import measure_shape
 from capscale.solver.dynamics import evolve
 
@@ -65,11 +65,7 @@ def main(argv=None):
         out.update(explicit_t=a.explicit_t, rk45_s=dt, rk45_steps=ex.stats["steps"],
                    rk45_rates=ex.stats["nfev"], bdf_s=dtb, bdf_steps=im.stats["steps"],
                    bdf_rates=im.stats["nfev"])
-    for k, v in out.items():
-        print(f"{k:>18s}: {v:.4g}" if isinstance(v, float) else f"{k:>18s}: {v}")
-    if a.json:
-        with open(a.json, "w") as fh:
-            json.dump(out, fh, indent=1)
+    report(out, a.json, digits=4, width=18)
 
 
 if __name__ == "__main__":

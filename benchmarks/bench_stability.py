@@ -11,13 +11,13 @@ ratio of the times.
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import time
 
 import numpy as np
 
 import capscale
+from _report import report   # benchmarks/ is on the path as a script
 from capscale.solver.stability import METHODS, leading_modes
 
 
@@ -49,11 +49,7 @@ def main(argv=None):
                     f"{method}_eigenvalues": [[float(v.real), float(v.imag)]
                                               for v in r.eigenvalues]})
     out["ratio_arnoldi_over_davidson"] = out["arnoldi_s"] / out["davidson_s"]
-    for key, v in out.items():
-        print(f"{key:>28s}: {v:.6g}" if isinstance(v, float) else f"{key:>28s}: {v}")
-    if a.json:
-        with open(a.json, "w") as fh:
-            json.dump(out, fh, indent=1)
+    report(out, a.json, digits=6, width=28)
 
 
 if __name__ == "__main__":

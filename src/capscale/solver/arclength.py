@@ -781,9 +781,13 @@ def trace_branch(start: State, Ca_min: float = 0.0, Ca_max: float = math.inf,
     return branch
 
 
-def _check_trace(start, Ca_min, Ca_max, ds, ds_min, ds_max, max_points, witness, tangents):
+def _check_tangents(tangents: str) -> None:
     if tangents not in TANGENTS:
         raise ValueError(f"tangents must be one of {', '.join(TANGENTS)}, got {tangents!r}")
+
+
+def _check_trace(start, Ca_min, Ca_max, ds, ds_min, ds_max, max_points, witness, tangents):
+    _check_tangents(tangents)
     if witness is not None and witness not in WITNESSES:
         raise ValueError(f"witness must be None or one of {', '.join(WITNESSES)}, got "
                          f"{witness!r}")
@@ -840,8 +844,7 @@ def continue_to(prob: Problem, x0, Ca0: float, target: float, options: SolverOpt
     first, the fold is located and the result fails with its Ca* (the
     state returned is the one nearest the fold).  The result counts the
     work of every solve.  ``tangents`` as for :func:`trace_branch`."""
-    if tangents not in TANGENTS:
-        raise ValueError(f"tangents must be one of {', '.join(TANGENTS)}, got {tangents!r}")
+    _check_tangents(tangents)
     direction = math.copysign(1.0, target - Ca0)
     secant = tangents == "secant"
     tracer = _Tracer(prob, options, verbose, secant=secant)

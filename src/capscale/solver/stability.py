@@ -167,8 +167,8 @@ def davidson_eigenpairs(matvec, P: np.ndarray, k: int, sigma: float | None = Non
     (theta, u), r = J u - theta u; converged when |r| <= tol |theta| |u| for
     all k.  The space is real (complex vectors enter by their real and
     imaginary parts), so conjugate pairs come together.  Returns (values,
-    vectors, products, relative residuals), values sorted by decreasing real
-    part."""
+    vectors, products, relative residuals), rightmost (or nearest sigma)
+    first."""
     n = P.shape[0]
     lam, S = sla.eig(P)
     lu_S = sla.lu_factor(S, check_finite=False)
