@@ -288,7 +288,7 @@ def run_branch(branch: Branch, out, retry_failed: bool = False, threads: int | N
     prev = prev2 = None
     solved = loaded = 0
     summary = dict(name=branch.name, law=branch.law, C=branch.C, solved=0, loaded=0,
-                   failed=None, reason=None)
+                   failed=None, reason=None, started=time.time())
     below = []  # grid points below the first steady state that failed from the sphere
 
     def record_failure(Ca, st, start=None, direction="up"):
@@ -366,6 +366,7 @@ def run_branch(branch: Branch, out, retry_failed: bool = False, threads: int | N
         summary.update(failed=failures[-1]["Ca"],
                        reason="no steady state reached from the sphere (recorded failures)")
     summary.update(solved=solved, loaded=loaded, wall_time=time.perf_counter() - t0,
+                   finished=time.time(),
                    last_Ca=None if prev is None else prev.Ca)
     return summary
 
@@ -458,7 +459,8 @@ def _run_on_dask(branches, out, scheduler, retry_failed, poll, tick) -> list:
     client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
     names = {b.name for b in branches}
     futs = {}
-    # unseeded branches first; a seeded one runs after its seed (a dask dependency)
+    # unseeded branches first; a seeded one runs after its whole seed branch (a dask
+    # dependency; a task polling for the seed state would hold a worker meanwhile)
     for b in sorted(branches, key=lambda b: b.seed in names):
         dep = futs.get(b.seed) if b.seed in names else None
         futs[b.name] = client.submit(_run_after, b, str(out), retry_failed, dep, pure=False)
@@ -473,16 +475,22 @@ def _run_on_dask(branches, out, scheduler, retry_failed, poll, tick) -> list:
 
 
 def _run_local(branches, out, jobs, retry_failed, poll, tick) -> list:
-    """Every branch a local worker process (spawned; it dies with the sweep);
-    a seeded branch waits for its seed branch unless the seed state exists."""
+    """Every branch a local worker process (spawned; it dies with the sweep).
+    A seeded branch is submitted as soon as its seed state (the seed branch's
+    state at ``start``) exists, or when the seed branch has ended without it:
+    it does not wait for the whole seed branch, so no core idles while a long
+    seed branch climbs past ``start``."""
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     import multiprocessing as mp
 
     jobs = jobs or min(len(branches), os.cpu_count() or 1)
     threads = max(1, (os.cpu_count() or 1) // jobs)
     names = {b.name for b in branches}
-    waiting = [b for b in branches if b.seed in names and not
-               (out / b.seed / b.state_path(out, b.start).name).is_file()]
+
+    def seed_ready(b) -> bool:
+        return (out / b.seed / b.state_path(out, b.start).name).is_file()
+
+    waiting = [b for b in branches if b.seed in names and not seed_ready(b)]
     with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn"),
                              initializer=_die_with_parent) as ex:
         futs = {b.name: ex.submit(run_branch, b, out, retry_failed, threads)
@@ -492,8 +500,8 @@ def _run_local(branches, out, jobs, retry_failed, poll, tick) -> list:
             if pending:
                 wait(pending, timeout=poll, return_when=FIRST_COMPLETED)
             tick()
-            for b in list(waiting):  # seeded branches start when their seed ends
-                if b.seed in futs and futs[b.seed].done():
+            for b in list(waiting):  # a seeded branch starts once its seed state exists
+                if seed_ready(b) or (b.seed in futs and futs[b.seed].done()):
                     waiting.remove(b)
                     futs[b.name] = ex.submit(run_branch, b, out, retry_failed, threads)
         return [futs[b.name].result() for b in branches]

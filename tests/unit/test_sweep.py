@@ -94,6 +94,19 @@ def test_seeded_branch_continues_in_C_after_its_seed(tmp_path):
         parse_spec({"branch": [dict(law="skalak", C=0.5, Ca_values=[0.1], seed="x")]})
 
 
+def test_seeded_branch_starts_once_its_seed_state_exists(tmp_path):
+    # the seed branch climbs four more points after Ca = start: the seeded one
+    # must not wait for them (on two workers it runs alongside)
+    spec = {"resolution": TINY, "branch": [
+        dict(law="skalak", C=0.5, Ca_values=[0.02], start=0.02, seed="skalak_C1"),
+        dict(law="skalak", C=1.0, Ca_values=[0.02, 0.03, 0.04, 0.05, 0.06])]}
+    res = run_sweep(parse_spec(spec), tmp_path, jobs=2, progress=False, poll=0.1)
+    seeded, seed = res
+    assert seeded["solved"] == 1 and seed["solved"] == 5
+    seed_state = (tmp_path / "skalak_C1" / "Ca_0.02000.npz").stat().st_mtime
+    assert seed_state <= seeded["started"] < seed["finished"]
+
+
 def test_sweep_on_dask_local_cluster(tmp_path):
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
