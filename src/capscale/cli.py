@@ -167,11 +167,15 @@ def _cmd_stability(args) -> int:
         if getattr(args, opt) not in (None, 1):
             raise CLIError(f"--{opt.replace('_', '-')} is for a sweep folder; "
                            f"{args.state} is a state file")
+    if args.whole_surface and args.vtk:
+        raise CLIError("--vtk writes octant modes; it cannot be combined with --whole-surface")
     vtk = check_output(args.vtk, "--vtk", VTK_SUFFIXES)
     st = State.load(args.state)
     if not st.converged:
         raise CLIError(f"{args.state}: the state did not converge ({st.reason}); "
                        "linear stability needs a steady state")
+    if args.whole_surface:
+        return _whole_surface_stability(st, args)
     r = leading_modes(st, k=args.k, sigma=args.sigma, method=args.method)
     if vtk:
         st.to_vtk(vtk, fields={f"mode_{i}": r.modes[i].real for i in range(len(r.eigenvalues))})
@@ -189,6 +193,35 @@ def _cmd_stability(args) -> int:
               f"= {r.growth_rate_G:+.5g} G")
         for v, e in zip(r.eigenvalues, r.residuals, strict=True):
             print(f"  {v.real:+.6g} {v.imag:+.3g}i   (|J v - lambda v|/|lambda| = {e:.1e})")
+    return EXIT_OK
+
+
+def _whole_surface_stability(st, args) -> int:
+    from .solver.stability import whole_surface_modes
+    from .solver.symmetry import rigid_kind
+
+    r, classes, departures = whole_surface_modes(st, k=args.k, sigma=args.sigma,
+                                                 method=args.method)
+    Ca = max(st.Ca, 1e-300)
+    rigid = [rigid_kind(c, v.real / Ca) for c, v in zip(classes, r.eigenvalues, strict=True)]
+    shape = [v.real for v, kind in zip(r.eigenvalues, rigid, strict=True) if not kind]
+    out = dict(law=st.law, C=st.C, Ca=st.Ca, resolution=list(st.resolution.as_tuple()),
+               whole_surface=True,
+               eigenvalues_re=[float(v.real) for v in r.eigenvalues],
+               eigenvalues_im=[float(v.imag) for v in r.eigenvalues],
+               classes=[list(c) for c in classes], class_departures=departures.tolist(),
+               rigid=rigid, eigen_residuals=[float(v) for v in r.residuals],
+               shape_growth_rate_G=float(max(shape) / Ca) if shape else None,
+               products=r.matvecs, method=args.method)
+    if args.json:
+        print(_json(out))
+        return EXIT_OK
+    print(f"{st.law} C={st.C:g} Ca={st.Ca:g}, closed surface ({r.modes.shape[1]} nodes), "
+          "rates in G:")
+    for v, c, d, kind in zip(r.eigenvalues, classes, departures, rigid, strict=True):
+        label = "".join("+" if p > 0 else "-" for p in c)
+        print(f"  {v.real / Ca:+.6g} {v.imag / Ca:+.3g}i  class {label}"
+              f"{f'  ({kind})' if kind else ''}{'  (mixed classes)' if d > 1e-3 else ''}")
     return EXIT_OK
 
 
@@ -456,6 +489,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="eigen solver: Davidson preconditioned by the dense approximate "
                         "Jacobian (the default; one product per search direction) or ARPACK "
                         "(regular mode, then shift-invert with inner GMRES solves)")
+    b.add_argument("--whole-surface", action="store_true",
+                   help="the check without symmetry: eigenvalues on the closed surface "
+                        "(eight times the unknowns: low orders), each with its symmetry "
+                        "class (p_x, p_y, p_z) and rigid motions marked")
     b.add_argument("--json", action="store_true")
     b.add_argument("--out", default=None, help="with a sweep folder: the table (.parquet), "
                    "resumed if it exists")

@@ -49,3 +49,37 @@ def test_growth_along_the_least_stable_mode_matches_its_eigenvalue():
     amp = np.array([np.abs(x - st.x).max() for _, _, x in tr.frames])
     rate = np.polyfit(tr.table["t"], np.log(amp), 1)[0]
     assert rate == pytest.approx(lam.real, rel=0.03), (rate, lam, amp)
+
+
+def test_whole_surface_jacobian_holds_the_octant_modes_and_the_rigid_translations():
+    """The check without symmetry (solver/symmetry.py), Skalak C = 1, Ca = 0.3,
+    order 4.  On the closed surface, J must (a) have the octant's rightmost
+    modes, continued symmetrically, as eigenvectors with the octant's
+    eigenvalues (the (+, +, +) class is the octant problem), and (b) move the
+    capsule rigidly at the flow's rates: J e_x = Ca e_x (the drift away from the
+    stagnation point, growth rate +G), J e_y = -Ca e_y, J e_z = 0, exactly up to
+    the finite differences."""
+    from capscale.solver.stability import jacobian_operator
+    from capscale.solver.symmetry import (parities, reflection_permutations, unfold_field,
+                                          whole_surface)
+
+    Ca = 0.3
+    st = capscale.solve("skalak", 1.0, Ca, resolution="4,1,8")
+    octant = leading_modes(st, k=2)
+    prob, x, index = whole_surface(st)
+    assert prob.mesh.images.shape[0] == 1
+    # the unfolded state is steady on the closed mesh too (the same quadrature
+    # up to the order of its pieces: measured 5.6e-5 G a)
+    assert np.abs(prob.velocity(x)).max() < 1e-3 * Ca
+    J, _ = jacobian_operator(prob, x)
+    perm = reflection_permutations(prob.mesh)
+    for lam, mode in zip(octant.eigenvalues, octant.modes, strict=True):
+        v = unfold_field(mode.real, index, prob.mesh.n_nodes)
+        assert parities(v, perm)[0] == (1, 1, 1)
+        v = v.ravel()
+        rel = np.linalg.norm(J.matvec(v) - lam.real * v) / abs(lam) / np.linalg.norm(v)
+        assert rel < 1e-5, (lam, rel)
+    for axis, rate in enumerate((1.0, -1.0, 0.0)):
+        e = np.zeros_like(x)
+        e[:, axis] = 1.0
+        assert np.abs(J.matvec(e.ravel()) - rate * Ca * e.ravel()).max() < 1e-6 * Ca

@@ -161,6 +161,9 @@ class OctantMesh:
     multiplicity: np.ndarray  # (nn,) number of octant elements sharing a node
     face: np.ndarray        # (E,) which cube face (0: +x, 1: +y, 2: +z)
     extra: dict = field(default_factory=dict, compare=False)
+    # the reflections that complete the surface (diagonals of R_sigma): the
+    # eight octants, or the identity alone for an unfolded (whole) surface
+    images: np.ndarray = field(default_factory=lambda: IMAGES.copy(), compare=False)
 
     @property
     def n(self) -> int:
@@ -412,6 +415,6 @@ def unfold(mesh: OctantMesh, x: np.ndarray | None = None):
     full = OctantMesh(
         resolution=mesh.resolution, xi=mesh.xi, wq=mesh.wq, bw=mesh.bw, D=mesh.D,
         conn=conn, X=ref[first], fixed=np.zeros((first.size, 3), dtype=bool),
-        multiplicity=mult, face=np.concatenate(faces),
+        multiplicity=mult, face=np.concatenate(faces), images=IMAGES[:1].copy(),
     )
     return full, pts[first], inverse.reshape(8, mesh.n_nodes)

@@ -21,7 +21,8 @@ Rates are in Gs/(mu a) (the elastic unit of dynamics.py); ``growth_rate_G`` is
 the rightmost real part in units of G (= rate / Ca).  Modes that break the
 octant symmetry (among them the drift of the centroid along x away from the
 stagnation point, which grows like e^{G t} in a code without symmetry and is
-no instability of the shape) are not represented.
+no instability of the shape) are not represented by the octant;
+:func:`whole_surface_modes` checks them at low order on the closed surface.
 """
 from __future__ import annotations
 
@@ -312,3 +313,22 @@ def _result(prob, kin, vals, vecs, sigma, products, res) -> StabilityResult:
     modes /= np.abs(modes).max(axis=1, keepdims=True)
     return StabilityResult(prob.law, prob.C, prob.Ca, vals, modes.reshape(k, -1, 3), sigma,
                            products, res)
+
+
+def whole_surface_modes(state, k: int = 8, sigma: float | None = None,
+                        tol: float | None = None, method: str = "davidson"):
+    """The check without symmetry: the k rightmost eigenpairs of J on the
+    closed (unfolded) surface of a steady ``state``, each with its symmetry
+    class (solver/symmetry.py).  Returns (StabilityResult, classes, departures):
+    ``classes[i]`` the parities (p_x, p_y, p_z) of mode i, ``departures[i]``
+    how far the mode is from lying in one class.  Eight times the unknowns of
+    the octant: meant for low orders.  The (+, +, +) modes are the octant's;
+    the rigid translations appear at +Ca (along x, class (-, +, +)), -Ca and
+    0 in units Gs/(mu a)."""
+    from .symmetry import parities, reflection_permutations, whole_surface
+
+    prob, x, _ = whole_surface(state)
+    res = leading_modes(x, k=k, sigma=sigma, tol=tol, prob=prob, method=method)
+    perm = reflection_permutations(prob.mesh)
+    found = [parities(m, perm) for m in res.modes]
+    return res, [c for c, _ in found], np.array([d for _, d in found])

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .geometry import IMAGES, OctantMesh
+from .geometry import OctantMesh
 from .kernels import (classify_pairs, far_field_apply, far_field_matrix, near_field_apply,
                       near_field_matrix)
 from .interpolation import packed_fields
@@ -38,11 +38,13 @@ def _element_fields(mesh: OctantMesh, x: np.ndarray):
 
 
 def plan_single_layer(mesh: OctantMesh, x: np.ndarray, rule: QuadratureRule | None = None,
-                      images: np.ndarray = IMAGES, **overrides) -> SingleLayerPlan:
+                      images: np.ndarray | None = None, **overrides) -> SingleLayerPlan:
     """Classify all target-element pairs for the current shape ``x`` by the
     tiers of ``rule`` (default: :data:`~capscale.solver.quadrature.DEFAULT_RULE`;
-    keywords near, polar, q, q_up override single fields)."""
+    keywords near, polar, q, q_up override single fields); ``images``: the
+    reflections that complete the surface (default: the mesh's own)."""
     rule = rule or DEFAULT_RULE
+    images = mesh.images if images is None else images
     if overrides:
         rule = QuadratureRule.from_dict({**rule.__dict__, **overrides})
     excl, rows = classify_pairs(np.ascontiguousarray(x), packed_fields(mesh, x), mesh.conn,
@@ -66,9 +68,11 @@ def _upsampled_rule(mesh: OctantMesh, xe, plan: SingleLayerPlan):
 
 def single_layer_matrix(mesh: OctantMesh, x: np.ndarray,
                         plan: SingleLayerPlan | None = None,
-                        images: np.ndarray = IMAGES) -> np.ndarray:
+                        images: np.ndarray | None = None) -> np.ndarray:
     """Dense matrix A (3 nn, 3 nn) with (A f)_t = int_S S(x_t - x) f(x) dS over
-    the whole surface (the octant's elements and their ``images``)."""
+    the whole surface (the octant's elements and their ``images``, default
+    the mesh's own)."""
+    images = mesh.images if images is None else images
     if plan is None:
         plan = plan_single_layer(mesh, x, images=images)
     x = np.ascontiguousarray(x, dtype=float)
@@ -87,10 +91,11 @@ def single_layer_matrix(mesh: OctantMesh, x: np.ndarray,
 
 def single_layer_apply(mesh: OctantMesh, x: np.ndarray, f: np.ndarray,
                        plan: SingleLayerPlan | None = None,
-                       images: np.ndarray = IMAGES) -> np.ndarray:
+                       images: np.ndarray | None = None) -> np.ndarray:
     """int_S S(x_t - x) . f(x) dS at every node (nn, 3) without forming the
     matrix: the same quadrature as :func:`single_layer_matrix` (equal to
     round-off), at a fraction of its cost when only one product is needed."""
+    images = mesh.images if images is None else images
     if plan is None:
         plan = plan_single_layer(mesh, x, images=images)
     x = np.ascontiguousarray(x, dtype=float)

@@ -66,16 +66,19 @@ def nodal_normals(mesh: OctantMesh, normals_e: np.ndarray) -> np.ndarray:
 
 
 def area_volume(mesh: OctantMesh, x: np.ndarray) -> tuple[float, float]:
-    """Total surface area and enclosed volume (all eight octants)."""
+    """Total surface area and enclosed volume (the mesh and its images: all
+    eight octants)."""
     xe, _, _, nrm, J = element_geometry(mesh, x)
     w2 = np.outer(mesh.wq, mesh.wq)[None]
-    area = 8.0 * float(np.sum(J * w2))
-    vol = 8.0 / 3.0 * float(np.sum(J * w2 * np.einsum("eijc,eijc->eij", xe, nrm)))
+    copies = float(mesh.images.shape[0])
+    area = copies * float(np.sum(J * w2))
+    vol = copies / 3.0 * float(np.sum(J * w2 * np.einsum("eijc,eijc->eij", xe, nrm)))
     return area, vol
 
 
 def volume_gradient(mesh: OctantMesh, x: np.ndarray) -> np.ndarray:
-    """Exact gradient dV/dx of the discrete volume V = (8/3) sum w x.(t1 x t2)
+    """Exact gradient dV/dx of the discrete volume V = (s/3) sum w x.(t1 x t2)
+    (s the number of images: 8 for the octant)
     with respect to the octant node positions, shape (nn, 3)."""
     xe = mesh.gather(x)
     t1, t2 = tangents(mesh, xe)
@@ -87,7 +90,7 @@ def volume_gradient(mesh: OctantMesh, x: np.ndarray) -> np.ndarray:
     ge = a + np.einsum("km,eklc->emlc", D, b) + np.einsum("lm,eklc->ekmc", D, c)
     out = np.zeros((mesh.n_nodes, 3))
     np.add.at(out, mesh.conn.reshape(-1), ge.reshape(-1, 3))
-    return 8.0 / 3.0 * out
+    return mesh.images.shape[0] / 3.0 * out
 
 
 def _assemble(mesh: OctantMesh, Fe: np.ndarray, ae: np.ndarray):
