@@ -4,7 +4,7 @@ VENV    ?= .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
-.PHONY: install demo test test-slow lint bench bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-orders convergence-tip reach-table branch-ends mesh-options quadrature stability figures book clean
+.PHONY: install demo test test-slow lint bench bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-orders convergence-tip reach-table branch-ends mesh-options quadrature stability whole-surface figures book clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -167,6 +167,18 @@ table: $(STAMP)
 	    $$(test -f data/stability.parquet && echo --stability data/stability.parquet)
 	$(BIN)/capscale table data/synthetic --out data/synthetic.parquet
 	$(BIN)/capscale table data/small --out data/small_deformation.parquet
+
+## whole-surface: the check without symmetry, at low order: the rightmost eigenvalues on
+## the closed surface with their symmetry classes, beside the octant's
+## (studies/whole_surface.py -> data/whole_surface.parquet; about 1.5 h on one core).
+## C = 0.1 at Ca = 1 has no steady state at order 4 (too coarse): that case is reported
+## and skipped there.
+WHOLE_CASES := skalak:1:0.05 skalak:1:1 skalak:0.1:1
+whole-surface: $(STAMP)
+	NUMBA_NUM_THREADS=1 $(BIN)/python studies/whole_surface.py --order 4 --cases $(WHOLE_CASES) \
+	    --k 12 --parquet data/whole_surface.parquet
+	NUMBA_NUM_THREADS=1 $(BIN)/python studies/whole_surface.py --order 6 --cases $(WHOLE_CASES) \
+	    --k 12 --parquet data/whole_surface.parquet
 
 ## stability: the rightmost octant-symmetric eigenvalues of every STABILITY_EVERY-th state
 ## of each branch (and its last) -> data/stability.parquet (resumable), modes as VTK in

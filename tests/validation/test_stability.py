@@ -83,3 +83,31 @@ def test_whole_surface_jacobian_holds_the_octant_modes_and_the_rigid_translation
         e = np.zeros_like(x)
         e[:, axis] = 1.0
         assert np.abs(J.matvec(e.ravel()) - rate * Ca * e.ravel()).max() < 1e-6 * Ca
+
+
+def test_committed_whole_surface_table_is_consistent():
+    """data/whole_surface.parquet (make whole-surface): each closed-surface mode
+    lies in one symmetry class; the (+, +, +) ones in the octant's range are
+    the octant's eigenvalues; a translation is at its exact rate, and the drift
+    along x (+G) is present whenever the computed spectrum reaches +G."""
+    import pandas as pd
+
+    from capscale.dataset import data_dir
+
+    T = pd.read_parquet(data_dir() / "whole_surface.parquet")
+    assert len(T) and set(T["kind"]) == {"octant", "whole"} and T["version"].notna().all()
+    exact = {"-++": 1.0, "+-+": -1.0, "++-": 0.0}
+    for key, g in T.groupby(["law", "C", "Ca", "order"]):
+        octant = g[g.kind == "octant"]["rate_G"].to_numpy()
+        whole = g[g.kind == "whole"]
+        assert len(octant) and len(whole), key
+        assert (whole["departure"] < 1e-4).all(), key
+        scale = np.abs(whole["rate_G"]).max()
+        sym = whole[(whole.cls == "+++") & (whole.rate_G >= octant.min() - 1e-6 * scale)]
+        for rate in sym["rate_G"]:
+            assert np.abs(octant - rate).min() < 1e-5 * scale, (key, rate, octant)
+        for _, r in whole[whole.rigid == "translation"].iterrows():
+            assert abs(r.rate_G - exact[r.cls]) < 1e-5, (key, r.cls, r.rate_G)
+        if whole["rate_G"].min() < 1.0:
+            drift = whole[(whole.cls == "-++") & (abs(whole.rate_G - 1.0) < 1e-5)]
+            assert len(drift) == 1, key

@@ -165,11 +165,12 @@ def davidson_eigenpairs(matvec, P: np.ndarray, k: int, sigma: float | None = Non
     The search space starts from the ``start`` eigenvectors of P wanted in the
     same sense (default 2k + 8; P is diagonalised once, P = S L S^-1) and grows
     by the correction t = (P - theta)^-1 r of each unconverged Ritz pair
-    (theta, u), r = J u - theta u; converged when |r| <= tol |theta| |u| for
-    all k.  The space is real (complex vectors enter by their real and
-    imaginary parts), so conjugate pairs come together.  Returns (values,
-    vectors, products, relative residuals), rightmost (or nearest sigma)
-    first."""
+    (theta, u), r = J u - theta u.  The space is real (complex vectors enter by their real and
+    imaginary parts), so conjugate pairs come together.  Converged when
+    |r| <= tol max_j |theta_j| |u| for all k (the scale of the wanted
+    spectrum, so that an eigenvalue at 0 converges too).  Returns (values,
+    vectors, products, relative residuals |r|/(|theta| |u|)), rightmost (or
+    nearest sigma) first."""
     n = P.shape[0]
     lam, S = sla.eig(P)
     lu_S = sla.lu_factor(S, check_finite=False)
@@ -202,15 +203,19 @@ def davidson_eigenpairs(matvec, P: np.ndarray, k: int, sigma: float | None = Non
         # Rayleigh quotients of the (harmonic) Ritz vectors
         theta = np.einsum("ij,ij->j", U.conj(), JU) / np.einsum("ij,ij->j", U.conj(), U)
         R = JU - U * theta
-        rel = np.linalg.norm(R, axis=0) / (np.maximum(np.abs(theta), 1e-300)
-                                          * np.linalg.norm(U, axis=0))
-        if np.all(rel <= tol) or products >= max_products:
+        rnorm = np.linalg.norm(R, axis=0) / np.linalg.norm(U, axis=0)
+        rel = rnorm / np.maximum(np.abs(theta), 1e-300)
+        # converged against the scale of the wanted spectrum: an eigenvalue at 0
+        # (a neutral mode, such as the translation along z on the closed
+        # surface, or a fold) can never meet a test relative to itself
+        done = rnorm <= tol * np.abs(theta).max()
+        if np.all(done) or products >= max_products:
             return theta, U, products, rel
         if V.shape[1] + 2 * k > max_basis:   # restart on the wanted Ritz vectors
             V = _orthonormal_columns(_real_span(U), None)
             W = np.column_stack([matvec(v) for v in V.T])
             products += V.shape[1]
-        T = np.column_stack([correction(R[:, i], theta[i]) for i in range(k) if rel[i] > tol])
+        T = np.column_stack([correction(R[:, i], theta[i]) for i in range(k) if not done[i]])
         T = _orthonormal_columns(_real_span(T), V)
         if T.shape[1] == 0:
             return theta, U, products, rel
