@@ -111,3 +111,8 @@ def test_committed_whole_surface_table_is_consistent():
         if whole["rate_G"].min() < 1.0:
             drift = whole[(whole.cls == "-++") & (abs(whole.rate_G - 1.0) < 1e-5)]
             assert len(drift) == 1, key
+    # the table is the solver's: recompute one case's octant rates
+    row = T[(T.kind == "octant") & (T.C == 1.0) & (T.Ca == 1.0) & (T.order == 4)]
+    st = capscale.solve("skalak", 1.0, 1.0, resolution=row["resolution"].iloc[0])
+    r = leading_modes(st, k=len(row))
+    assert np.allclose(r.eigenvalues.real / st.Ca, row["rate_G"], rtol=1e-5)
