@@ -237,9 +237,15 @@ def leading_modes(state, k: int = 6, sigma: float | None = None, tol: float | No
     ``method="davidson"`` (the default): :func:`davidson_eigenpairs`,
     preconditioned by the dense approximation of J (one product per new
     search direction, no inner solves), to the relative residual ``tol``
-    (default DAVIDSON_TOL; harmonic Ritz values with ``sigma``).  Measured at order 6, Skalak C = 1,
-    Ca = 0.05, the four rightmost: 42 products against ARPACK's 593, 39 s
-    against 439 s on a loaded machine, the same eigenvalues to 6 digits.
+    (default DAVIDSON_TOL).  Measured at order 6, Skalak C = 1, Ca = 0.05,
+    the four rightmost: 42 products against ARPACK's 593, 39 s against 439 s
+    on a loaded machine, the same eigenvalues to 6 digits.  With ``sigma``
+    it uses harmonic Ritz values and returns converged eigenpairs *near*
+    sigma, not always the nearest: it settles on those its start space (the
+    approximation's eigenvectors nearest sigma) leads to (measured on the
+    closed surface of C = 1, Ca = 0.3, order 4: sigma at the symmetric mode
+    -1.463 G returned the translation at -1.0 G).  Where the nearest matters,
+    use ``method="arnoldi"``, whose shift-invert is exact about sigma.
 
     ``method="arnoldi"``: ARPACK in regular mode (which='LR') on the products,
     then refined by shift-invert about the rightmost value found (ARPACK's
