@@ -245,7 +245,7 @@ def leading_modes(state, k: int = 6, sigma: float | None = None, tol: float | No
     approximation's eigenvectors nearest sigma) leads to (measured on the
     closed surface of C = 1, Ca = 0.3, order 4: sigma at the symmetric mode
     -1.463 G returned the translation at -1.0 G).  Where the nearest matters,
-    use ``method="arnoldi"``, whose shift-invert is exact about sigma.
+    use ``method="arnoldi"``, whose shift-invert targets the nearest.
 
     ``method="arnoldi"``: ARPACK in regular mode (which='LR') on the products,
     then refined by shift-invert about the rightmost value found (ARPACK's
