@@ -6,8 +6,8 @@ its rightmost eigenvalues are computed in the octant (the (+, +, +) class) and
 on the closed, unfolded surface (all eight classes, solver/symmetry.py).  Each
 whole-surface eigenvalue is a row with its class, its distance from a single
 class, its relative residual, and whether it is a rigid motion: a translation
-(rates +G, -G, 0 along x, y, z, known exactly) or a rotation (rate ~0; classes
-(+,-,-), (-,+,-), (-,-,+) for rotations about x, y, z).  The octant's own
+(rates +G, -G, 0 along x, y, z, known exactly) or a rotation of the reference
+sphere (neutral: rate ~0; classes (+,-,-), (-,+,-), (-,-,+) about x, y, z).  The octant's own
 rightmost rates are rows with class "octant".
 
     NUMBA_NUM_THREADS=1 python studies/whole_surface.py --order 4 \\

@@ -10,7 +10,11 @@ reflection R_c (c = x, y, z), v(R_c X) = p_c R_c v(X) at every material point
 X.  The octant solver sees only (+, +, +).  Rigid translations lie in other
 classes: along x in (-, +, +) (rate +G: the centroid drifts away from the
 stagnation point), along y in (+, -, +) (rate -G) and along z in (+, +, -)
-(rate 0).
+(rate 0).  So do the three rotations of the reference sphere about x, y and z,
+in (+, -, -), (-, +, -) and (-, -, +): the material turned on the fixed shape,
+with the same shape and tensions in space, is steady too, so they are neutral
+(rate 0 up to the discretisation).  A rigid rotation of the shape is not
+neutral: the flow does not turn with it.
 
 :func:`whole_surface` unfolds a state onto the closed mesh
 (:func:`~capscale.solver.geometry.unfold`, identity images only) and
@@ -27,7 +31,7 @@ from .surface import Reference
 # the three generating reflections, as diagonals of R_c
 REFLECTIONS = np.array([[-1.0, 1.0, 1.0], [1.0, -1.0, 1.0], [1.0, 1.0, -1.0]])
 # rigid motions: the class of each translation with its exact rate (units G),
-# and the classes of the rotations about x, y and z (rates near 0)
+# and the classes of the rotations of the reference sphere about x, y and z (neutral)
 TRANSLATIONS = {(-1, 1, 1): 1.0, (1, -1, 1): -1.0, (1, 1, -1): 0.0}
 ROTATIONS = ((1, -1, -1), (-1, 1, -1), (-1, -1, 1))
 RIGID_TOL = 1e-3
