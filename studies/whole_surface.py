@@ -23,7 +23,7 @@ from convergence_study import write   # studies/ is on the path as a script
 
 import capscale
 from capscale.solver.stability import leading_modes, whole_surface_modes
-from capscale.solver.symmetry import rigid_kind
+from capscale.solver.symmetry import class_label, rigid_kind
 
 
 def run_case(law, C, Ca, order, k, tip):
@@ -45,7 +45,7 @@ def run_case(law, C, Ca, order, k, tip):
     for lam, cls, dep, r in zip(whole.eigenvalues, classes, departures, whole.residuals,
                                 strict=True):
         rate = float(lam.real / Ca)
-        rows.append(dict(base, kind="whole", cls="".join("+" if p > 0 else "-" for p in cls),
+        rows.append(dict(base, kind="whole", cls=class_label(cls),
                          rate_G=rate, imag_G=float(lam.imag / Ca), departure=float(dep),
                          rel_residual=float(r), rigid=rigid_kind(cls, rate),
                          products=whole.matvecs, seconds=t2 - t1))

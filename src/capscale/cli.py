@@ -198,7 +198,7 @@ def _cmd_stability(args) -> int:
 
 def _whole_surface_stability(st, args) -> int:
     from .solver.stability import whole_surface_modes
-    from .solver.symmetry import rigid_kind
+    from .solver.symmetry import class_label, rigid_kind
 
     r, classes, departures = whole_surface_modes(st, k=args.k, sigma=args.sigma,
                                                  method=args.method)
@@ -219,8 +219,7 @@ def _whole_surface_stability(st, args) -> int:
     print(f"{st.law} C={st.C:g} Ca={st.Ca:g}, closed surface ({r.modes.shape[1]} nodes), "
           "rates in G:")
     for v, c, d, kind in zip(r.eigenvalues, classes, departures, rigid, strict=True):
-        label = "".join("+" if p > 0 else "-" for p in c)
-        print(f"  {v.real / Ca:+.6g} {v.imag / Ca:+.3g}i  class {label}"
+        print(f"  {v.real / Ca:+.6g} {v.imag / Ca:+.3g}i  class {class_label(c)}"
               f"{f'  ({kind})' if kind else ''}{'  (mixed classes)' if d > 1e-3 else ''}")
     return EXIT_OK
 

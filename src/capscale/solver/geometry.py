@@ -387,6 +387,12 @@ def build_mesh(resolution=None) -> OctantMesh:
     )
 
 
+def node_keys(X: np.ndarray) -> np.ndarray:
+    """Integer keys of reference positions (nn, 3), equal for nodes that
+    coincide (to 1e-9): how shared and mirrored nodes are matched."""
+    return np.round(np.asarray(X) * 1e9).astype(np.int64)
+
+
 def unfold(mesh: OctantMesh, x: np.ndarray | None = None):
     """The whole closed surface as one mesh without symmetry: the octant's
     elements and their seven mirror images (axes swapped where a reflection
@@ -405,8 +411,8 @@ def unfold(mesh: OctantMesh, x: np.ndarray | None = None):
         faces.append(mesh.face)
     pts = np.concatenate(pts)
     ref = np.concatenate(ref)
-    key = np.round(ref * 1e9).astype(np.int64)
-    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    _, first, inverse = np.unique(node_keys(ref), axis=0, return_index=True,
+                                  return_inverse=True)
     inverse = inverse.reshape(-1)
     conn = inverse[np.concatenate(conns)]
     mult = np.zeros(first.size, dtype=np.int64)

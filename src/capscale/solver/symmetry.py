@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .geometry import OctantMesh, unfold
+from .geometry import IMAGES, OctantMesh, node_keys, unfold
 from .problem import Problem
 from .surface import Reference
 
@@ -49,6 +49,11 @@ def rigid_kind(parity, rate_G: float, tol: float = RIGID_TOL) -> str:
     return ""
 
 
+def class_label(parity) -> str:
+    """The class (p_x, p_y, p_z) as a string of signs, e.g. "-++"."""
+    return "".join("+" if p > 0 else "-" for p in parity)
+
+
 def whole_surface(state) -> tuple[Problem, np.ndarray, np.ndarray]:
     """(Problem on the closed, unfolded mesh, node positions there, index)
     for a steady ``state``: the same law, C, Ca and quadrature rule, no
@@ -64,8 +69,6 @@ def unfold_field(v: np.ndarray, index: np.ndarray, n_nodes: int,
     """An octant nodal field (nn, 3) continued to the closed mesh of
     ``n_nodes`` nodes in the class ``parity``: in image s (reflection R_s) it
     is chi(s) R_s v, chi(s) the product of the parities of the reflected axes."""
-    from .geometry import IMAGES
-
     v = np.asarray(v)
     out = np.zeros((n_nodes, 3), dtype=v.dtype)
     p = np.asarray(parity, dtype=float)
@@ -79,11 +82,10 @@ def reflection_permutations(mesh: OctantMesh) -> np.ndarray:
     """(3, nn) int: node ``perm[c, i]`` sits at R_c X_i (reference positions)
     for the reflection R_c of :data:`REFLECTIONS`; the mesh must be closed
     under them (an unfolded mesh)."""
-    scale = 1e9
-    keys = {tuple(k): i for i, k in enumerate(np.round(mesh.X * scale).astype(np.int64))}
+    keys = {tuple(k): i for i, k in enumerate(node_keys(mesh.X))}
     perm = np.empty((3, mesh.n_nodes), dtype=np.int64)
     for c, R in enumerate(REFLECTIONS):
-        for i, k in enumerate(np.round(mesh.X * R * scale).astype(np.int64)):
+        for i, k in enumerate(node_keys(mesh.X * R)):
             j = keys.get(tuple(k))
             if j is None:
                 raise ValueError("the mesh is not closed under the reflections (not unfolded?)")
