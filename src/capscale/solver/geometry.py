@@ -358,9 +358,7 @@ def build_mesh(resolution=None) -> OctantMesh:
     E = len(elems)
     pts = np.concatenate([e.reshape(-1, 3) for e in elems])
     # snap exact zeros on symmetry planes (tan(0) = 0 exactly, so they are exact)
-    key = np.round(pts * 1e9).astype(np.int64)
-    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    inverse = inverse.reshape(-1)
+    first, inverse = _merge_coincident(pts)
     # renumber in order of first appearance for locality
     order = np.argsort(first)
     rank = np.empty_like(order)
@@ -370,9 +368,6 @@ def build_mesh(resolution=None) -> OctantMesh:
     conn = gid.reshape(E, n, n)
     fixed = np.abs(X) < 1e-12
     X = np.where(fixed, 0.0, X)
-    mult = np.zeros(X.shape[0], dtype=np.int64)
-    for e in range(E):
-        np.add.at(mult, np.unique(conn[e]), 1)
     return OctantMesh(
         resolution=res,
         xi=np.asarray(xi),
@@ -382,7 +377,7 @@ def build_mesh(resolution=None) -> OctantMesh:
         conn=conn,
         X=X,
         fixed=fixed,
-        multiplicity=mult,
+        multiplicity=_multiplicity(conn, X.shape[0]),
         face=np.array(faces),
     )
 
@@ -391,6 +386,22 @@ def node_keys(X: np.ndarray) -> np.ndarray:
     """Integer keys of reference positions (nn, 3), equal for nodes that
     coincide (to 1e-9): how shared and mirrored nodes are matched."""
     return np.round(np.asarray(X) * 1e9).astype(np.int64)
+
+
+def _merge_coincident(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(first, inverse): the first of each group of coincident points, and the
+    group of every point (np.unique on :func:`node_keys`)."""
+    _, first, inverse = np.unique(node_keys(pts), axis=0, return_index=True,
+                                  return_inverse=True)
+    return first, inverse.reshape(-1)
+
+
+def _multiplicity(conn: np.ndarray, n_nodes: int) -> np.ndarray:
+    """How many elements each node belongs to."""
+    mult = np.zeros(n_nodes, dtype=np.int64)
+    for e in range(conn.shape[0]):
+        np.add.at(mult, np.unique(conn[e]), 1)
+    return mult
 
 
 def unfold(mesh: OctantMesh, x: np.ndarray | None = None):
@@ -411,16 +422,12 @@ def unfold(mesh: OctantMesh, x: np.ndarray | None = None):
         faces.append(mesh.face)
     pts = np.concatenate(pts)
     ref = np.concatenate(ref)
-    _, first, inverse = np.unique(node_keys(ref), axis=0, return_index=True,
-                                  return_inverse=True)
-    inverse = inverse.reshape(-1)
+    first, inverse = _merge_coincident(ref)
     conn = inverse[np.concatenate(conns)]
-    mult = np.zeros(first.size, dtype=np.int64)
-    for e in range(conn.shape[0]):
-        np.add.at(mult, np.unique(conn[e]), 1)
     full = OctantMesh(
         resolution=mesh.resolution, xi=mesh.xi, wq=mesh.wq, bw=mesh.bw, D=mesh.D,
         conn=conn, X=ref[first], fixed=np.zeros((first.size, 3), dtype=bool),
-        multiplicity=mult, face=np.concatenate(faces), images=IMAGES[:1].copy(),
+        multiplicity=_multiplicity(conn, first.size), face=np.concatenate(faces),
+        images=IMAGES[:1].copy(),
     )
     return full, pts[first], inverse.reshape(8, mesh.n_nodes)
