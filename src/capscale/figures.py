@@ -1,4 +1,4 @@
-"""The paper's figures 1-11, redrawn from capscale's own dataset.
+"""The paper's figures 1-11, and figures 12-17 beyond the paper, from capscale's own dataset.
 
 One function per figure (``figure1`` ... ``figure11``), each taking the
 steady-state table (and, for the shape figures, the dataset folder) and
@@ -550,11 +550,209 @@ def figure12(table):
     return fig
 
 
+# ----------------------------------------------------------------------------
+# Beyond the paper: the whole hardness range (issue 14)
+def _hardness_colours(Cs):
+    """One colour per hardness, ordered along a colour map by rank of C (the
+    hardnesses span -0.25 ... 1000, so neither C nor log C spaces them well)."""
+    Cs = sorted(set(float(c) for c in Cs))
+    cmap = plt.get_cmap("plasma")
+    return {c: cmap(0.9 * i / max(len(Cs) - 1, 1)) for i, c in enumerate(Cs)}
+
+
+def _skalak_terms(table):
+    from .analysis.regimes import stress_terms
+
+    return stress_terms(table[table["law"] == "skalak"]).sort_values(["C", "Ca"])
+
+
+def figure14(table):
+    """Beyond the paper: the regime map, every Skalak state on the (C, Lc)
+    plane.  (a) Coloured by the share of the lateral term tau_W^y/W_c in
+    eq. 4.5 (open grey marks: top point compressed, tau_W^y <= 0), with the
+    measured crossings of share 1/2 (stars), the crossover lengths of eq. 4.9
+    with unit prefactors (Lc = C^2) and with the fitted ones (Lc = (b C/a)^2),
+    and the paper's edge C = Lc.  (b) Coloured by the tension anisotropy
+    tau_W^y/tau_L^y at the top point: 1 is an isotropic, drop-like membrane."""
+    from matplotlib import colors
+
+    from .analysis.regimes import collapse_fit, share_crossover
+
+    t = _skalak_terms(table)
+    fig, axs = plt.subplots(1, 2, figsize=(14, 5.6), sharey=True)
+    tense, comp = t[t["tau_W_y"] > 0], t[t["tau_W_y"] <= 0]
+    Cmax = max(1000.0, t["C"].max())
+    for ax, z, text in ((axs[0], tense["lateral_share"],
+                         r"lateral share $\frac{\tau_W^y/W_c}{\tau_L^y/L_c + \tau_W^y/W_c}$"),
+                        (axs[1], tense["tau_W_y"] / tense["tau_L_y"],
+                         r"tension anisotropy $\tau_W^y/\tau_L^y$ at the top point")):
+        sc = ax.scatter(tense["C"], tense["Lc"], c=z.clip(0, 1), cmap="coolwarm",
+                        norm=colors.Normalize(0, 1), s=22, edgecolors="0.3", linewidths=0.3,
+                        zorder=3)
+        ax.scatter(comp["C"], comp["Lc"], s=22, facecolors="none", edgecolors="0.45",
+                   linewidths=0.8, zorder=3, label=r"top compressed ($\tau_W^y \leq 0$)")
+        fig.colorbar(sc, ax=ax, label=text, pad=0.02)
+        ax.axvspan(-0.3, 0.1, color="tab:red", alpha=0.07, zorder=0)
+        ax.axvspan(0.5, 1e4, color="tab:blue", alpha=0.05, zorder=0)
+        for xt, lab in ((-0.07, "lamellar\n$C \\lesssim 0.1$"), (2.0, "spindle\n$C \\geq 0.5$"),
+                        (200.0, "lateral\n$C \\gg L_c$")):
+            ax.text(xt, 0.97, lab, transform=ax.get_xaxis_transform(), ha="center", va="top",
+                    fontsize=8.5, color="0.25")
+        ax.set_xscale("symlog", linthresh=0.1, linscale=0.6)
+        ax.set_yscale("log")
+        ax.set_xlim(-0.3, 1.5 * Cmax)
+        ax.set_xlabel("C (symmetric log scale: linear below 0.1)")
+    ax = axs[0]
+    x = share_crossover(table)
+    if len(x):
+        ax.plot(x["C"], x["Lc"], "*", color="k", ms=11, mfc="gold", zorder=4,
+                label="measured share = 1/2")
+    Cg = np.geomspace(0.5, Cmax, 200)
+    ax.plot(Cg, Cg**2, "k--", lw=1, label=r"$L_c = C^2$ (eq. 4.9, unit prefactors)")
+    ax.plot(Cg, Cg, "k:", lw=1, label=r"$L_c = C$ (the paper's $C \gg L_c/a$)")
+    try:
+        f = collapse_fit(table)
+        ax.plot(Cg, (f.b * Cg / f.a) ** 2, "-", color="0.35", lw=1.2,
+                label=f"$L_c = (bC/a)^2$, eq. 4.9 fitted (a = {f.a:.3g}, b = {f.b:.3g})")
+    except ValueError:
+        pass
+    ax.set_ylim(0.95, 1.15 * t["Lc"].max())
+    ax.set_ylabel("$L_c$")
+    _plain_log_ticks(ax, "y")
+    ax.legend(fontsize=7.5, frameon=False, loc="upper center", ncol=2,
+              bbox_to_anchor=(0.5, -0.12))
+    ax.set_title("(a) the two terms of eq. 4.5", fontsize=10)
+    axs[1].set_title("(b) how isotropic the tension is", fontsize=10)
+    fig.suptitle("Beyond the paper: the regime map")
+    return fig
+
+
+def figure15(table):
+    """Beyond the paper: does one formula serve every hardness?  (a) Ca over
+    L_c^2.5 + C L_c^2 (eq. 4.9, unit prefactors) and (b) Ca over the fitted
+    a L_c^2.5 + b C L_c^2 (two prefactors, least squares over every Skalak
+    state with C >= 0.5 and L_c >= 1.5), against L_c, one curve per C."""
+    from .analysis.regimes import collapse_fit
+
+    t = _skalak_terms(table)
+    cols = _hardness_colours(t["C"])
+    try:
+        f = collapse_fit(table)
+    except ValueError:
+        f = None
+    fig, axs = plt.subplots(1, 2, figsize=(12, 4.6))
+    for C, r in t.groupby("C"):
+        L, Ca = r["Lc"].to_numpy(), r["Ca"].to_numpy()
+        kw = dict(color=cols[float(C)], marker="o", ms=2.5, lw=1.1, label=f"C = {C:g}")
+        axs[0].plot(L, Ca / (L**2.5 + C * L**2), **kw)
+        if f is not None:
+            axs[1].plot(L, Ca / f.predict(L, C), **kw)
+    axs[0].set_ylabel(r"Ca / ($L_c^{2.5} + C L_c^2$)")
+    axs[0].set_yscale("log")
+    if f is not None:
+        axs[1].axhline(1, color="k", lw=0.8)
+        axs[1].axhspan(0.9, 1.1, color="0.9", zorder=0, label="±10 %")
+        axs[1].axvline(f.min_Lc, color="0.5", ls=":", lw=1)
+        axs[1].set_ylabel(r"Ca / ($a L_c^{2.5} + b\,C L_c^2$)")
+        axs[1].set_ylim(0, 2)
+        axs[1].set_title(f"fitted over C = {f.hardness[0]:g}–{f.hardness[1]:g}, "
+                         f"$L_c \\geq$ {f.min_Lc:g}: a = {f.a:.3f} ± {f.a_se:.3f}, "
+                         f"b = {f.b:.3f} ± {f.b_se:.3f}; rms {100 * f.rms_relative:.0f} %",
+                         fontsize=9)
+    for ax in axs:
+        ax.set_xlabel("$L_c$")
+        ax.set_xscale("log")
+        _plain_log_ticks(ax, "x")
+    axs[1].legend(fontsize=7, frameon=False, ncol=2)
+    axs[0].set_title("(a) eq. 4.9 with unit prefactors", fontsize=9)
+    fig.suptitle("Beyond the paper: eq. 4.9 across the hardness range")
+    fig.tight_layout()
+    return fig
+
+
+HARD_MIN_C = 10.0   # the branches of the hardness figures 16 and 17
+
+
+def figure16(table):
+    """Beyond the paper: the hard capsules (C >= 10) against eqs. 4.8 and 4.9:
+    (a) tau_W^y / C and (b) Ca / C against L_c, with the slopes of the
+    leading terms C L_c^1.5 and C L_c^2; (c) their local exponents
+    (analysis.local_exponents) with those asymptotes; (d) tau_L^y over both
+    terms of eq. 4.7, L_c^3.5 + C L_c^1.5."""
+    from .analysis.local_exponents import local_exponent
+
+    t = _skalak_terms(table)
+    hard = t[t["C"] >= HARD_MIN_C]
+    cols = _hardness_colours(hard["C"])
+    fig, axs = plt.subplots(2, 2, figsize=(12, 8.5))
+    (a, b), (c, d) = axs
+    for C, r in hard.groupby("C"):
+        L = r["Lc"].to_numpy()
+        kw = dict(color=cols[float(C)], marker="o", ms=3, lw=1.2, label=f"C = {C:g}")
+        a.plot(L, r["tau_W_y"] / C, **kw)
+        b.plot(L, r["Ca"] / C, **kw)
+        d.plot(L, r["tau_L_y"] / (L**3.5 + C * L**1.5), **kw)
+        for q, ls in (("tau_W_y", "-"), ("Ca", "--")):
+            try:
+                Lq, k = local_exponent(r, q)
+            except FitError:
+                continue
+            c.plot(Lq, k, ls=ls, color=cols[float(C)], lw=1.3)
+    if len(hard):
+        top = hard[hard["Lc"] == hard["Lc"].max()].iloc[0]
+        Lg = np.geomspace(hard["Lc"].min(), top["Lc"], 50)
+        for ax, q, e, eq in ((a, "tau_W_y", 1.5, "4.8"), (b, "Ca", 2.0, "4.9")):
+            k = top[q] / top["C"] / top["Lc"] ** e
+            ax.plot(Lg, k * Lg**e, "k:", lw=1.2, label=f"$\\propto L_c^{{{e:g}}}$ (eq. {eq})")
+        for e, text in ((1.5, r"$\tau_W^y$: 1.5 (eq. 4.8)"), (2.0, "Ca: 2 (eq. 4.9)")):
+            c.axhline(e, color="0.4", ls=":", lw=1)
+            c.text(1.01, e, " " + text, transform=c.get_yaxis_transform(), fontsize=7.5,
+                   va="center")
+        c.set_ylim(0, 8)
+    else:
+        for ax in axs.ravel():
+            ax.text(0.5, 0.5, f"no branch with C >= {HARD_MIN_C:g} in the dataset",
+                    transform=ax.transAxes, ha="center")
+    a.set_ylabel(r"$\tau_W^y / C$")
+    b.set_ylabel("Ca / C")
+    c.set_ylabel(r"$d\,\ln y / d\,\ln L_c$ (—: $\tau_W^y$, - -: Ca)")
+    d.set_ylabel(r"$\tau_L^y$ / ($L_c^{3.5} + C L_c^{1.5}$)")
+    for ax in (a, b, d):
+        ax.set_yscale("log")
+    for ax, tag in zip(axs.ravel(), "abcd", strict=True):
+        ax.set_xscale("log")
+        ax.set_xlabel("$L_c$")
+        _plain_log_ticks(ax, "x")
+        ax.set_title(f"({tag})", fontsize=9, loc="left")
+        if tag != "c":
+            ax.legend(fontsize=7.5, frameon=False)
+    fig.suptitle("Beyond the paper: hard capsules against eqs. 4.7-4.9 "
+                 "(asymptotes for $L_c \\gg a$)")
+    fig.tight_layout()
+    return fig
+
+
+def figure17(table, data=None):
+    """Beyond the paper: the hard capsules (C >= 10) at the highest Ca of
+    their branches, (a) from +z and (b) askew (figure 4's views)."""
+    hard = table[(table["law"] == "skalak") & (table["C"] >= HARD_MIN_C)]
+    cases = [("skalak", float(C), float(r["Ca"].max())) for C, r in hard.groupby("C")]
+    if not cases:
+        fig = plt.figure(figsize=(6, 2))
+        fig.text(0.5, 0.5, f"no branch with C >= {HARD_MIN_C:g} in the dataset", ha="center")
+        return fig
+    return _shape_figure(table, cases, [(90, -90), (55, -80)],
+                         "Beyond the paper: hard capsules at the ends of their branches", data,
+                         row_labels=["(a) from +z", "(b) askew"])
+
+
 FIGURES = {f"figure{k}": f for k, f in enumerate(
     [figure1, figure2, figure3, figure4, figure5, figure6, figure7, figure8, figure9,
-     figure10, figure11, figure12, figure13], start=1)}
-PAPER_FIGURES = [f"figure{k}" for k in range(1, 12)]   # figures 12, 13 are beyond the paper
-NEEDS_STATES = {"figure3", "figure4", "figure7", "figure8", "figure13"}   # also read data/
+     figure10, figure11, figure12, figure13, figure14, figure15, figure16, figure17],
+    start=1)}
+PAPER_FIGURES = [f"figure{k}" for k in range(1, 12)]   # figures 12-17 are beyond the paper
+NEEDS_STATES = {"figure3", "figure4", "figure7", "figure8", "figure13",
+                "figure17"}   # also read data/
 
 
 def make_all(out="figures", data=None, only=None) -> list[Path]:
