@@ -375,15 +375,16 @@ def _cmd_figures(args) -> int:
 
 
 def _cmd_identify(args) -> int:
-    from .analysis.identify import (ShapeModel, identify, plot_identification,
+    from .analysis.identify import (ShapeModel, identify_best, plot_identification,
                                     read_experiment)
     from .dataset import load_table
 
     check_output(args.plot, "--plot")
     exp = read_experiment(args.csv, mu=args.mu, a=args.a, scaled=args.scaled,
                           rel_sigma=args.sigma)
-    model = ShapeModel(load_table(args.data))
-    res = identify(exp, model)
+    models = ShapeModel.panels(load_table(args.data))
+    res = identify_best(exp, models)
+    model = next(m for m in models if m.name == res.model) if res.model else models[0]
     if args.json:
         print(_json(res.to_dict()))
     else:

@@ -15,6 +15,15 @@ from the Jacobian at the optimum.  When the 95 % interval of C does not fit
 inside the model's range of C (for example when all points are at small Ca,
 where to first order Lc - 1 = 1 - Sc and only D/Ca is measured), the data do
 not separate C from Gs and ``identifiable`` is False; no moduli are given.
+
+One rectangular interpolant cannot span C = 0 ... 1000: a hard capsule needs
+Ca of order C to deform, and the soft branches would lose their large-Ca part
+to the hard ones' common range.  ``ShapeModel.panels`` builds overlapping
+models (C = 0-1, 0 < C <= 10 in Ca, C >= 10 in Ca/K) and ``identify_best``
+takes the identifiable fit with the smallest chi^2.  For a very hard capsule
+the shape at a given Ca/K hardly depends on C (the lateral, area-dilatation
+tension carries the load, book/hardness.md); then C is not separated from Gs,
+and what the data do fix, Ga = Gs(1 + 2C), is given with its interval.
 """
 from __future__ import annotations
 
@@ -41,15 +50,23 @@ class IdentificationError(ValueError):
 
 # ----------------------------------------------------------------------------
 class ShapeModel:
-    """Smooth Lc(Ca, C), Sc(Ca, C) from the dataset's Skalak branches."""
+    """Smooth Lc(Ca, C), Sc(Ca, C) from the dataset's Skalak branches with
+    C_min < C <= C_max.
 
-    def __init__(self, table, min_branches: int = 4, C_min: float = 0.0):
+    With ``scaled`` the branches are interpolated in x = Ca / K instead of Ca
+    (K = 1 + 2C): a hard capsule needs Ca of order C to deform (eq. 4.9's
+    lateral term), so its branches cover a common range of Ca/K, not of Ca.
+    """
+
+    def __init__(self, table, min_branches: int = 4, C_min: float = 0.0,
+                 C_max: float = 10.0, scaled: bool = False, name: str = ""):
         from scipy.interpolate import CubicSpline, RectBivariateSpline
 
-        # every Skalak branch with C > C_min: the C <= 0 branches end early (C = 0 at
-        # Ca = 1.125, C = -0.25 at 0.011, book/softer.md) and would cut the model's
-        # common Ca range to theirs
-        sk = table[(table["law"] == "skalak") & (table["C"] > C_min)]
+        # by default every Skalak branch with 0 < C <= 10: the C <= 0 branches end
+        # early (C = 0 at Ca = 1.125, C = -0.25 at 0.011, book/softer.md) and would cut
+        # the model's common Ca range to theirs; the hard ones (C > 10) deform on a
+        # scale of Ca ~ C and get their own scaled model (``ShapeModel.panels``)
+        sk = table[(table["law"] == "skalak") & (table["C"] > C_min) & (table["C"] <= C_max)]
         branches = []
         for C, rows in sk.groupby("C"):
             rows = rows.sort_values("Ca")
@@ -57,43 +74,93 @@ class ShapeModel:
                 branches.append((float(C), rows))
         if len(branches) < min_branches:
             raise IdentificationError(
-                f"the dataset has {len(branches)} Skalak branches with >= 4 states; "
-                f"identification needs >= {min_branches} (run `make data`)")
+                f"the dataset has {len(branches)} Skalak branches with {C_min:g} < C <= "
+                f"{C_max:g} and >= 4 states; identification needs >= {min_branches} "
+                "(run `make data`)")
+        self.scaled = bool(scaled)
+        self.name = name or (f"{C_min:g} < C <= {C_max:g}" + (", in Ca/K" if scaled else ""))
         self.C_values = np.array([b[0] for b in branches])
+        logK = np.log1p(2.0 * self.C_values)
+        K = np.exp(logK)
         # every branch starts at the sphere (Ca = 0: Lc = Sc = 1) with the
         # first-order slope dLc/dCa = -dSc/dCa = dD/dCa = (5/4)(3 + 1/K), which
         # bridges the low-Ca gap where the bending-free membrane is compressed
-        self.ca_min = 0.0
-        self.ca_max = min(float(r["Ca"].max()) for _, r in branches)
-        ca = np.linspace(self.ca_min, self.ca_max, 61)
-        logK = np.log1p(2.0 * self.C_values)
+        scale = K if self.scaled else np.ones_like(K)
+        self.x_min = 0.0
+        self.x_max = min(float(r["Ca"].max()) / k for (_, r), k in zip(branches, scale,
+                                                                       strict=True))
+        x = np.linspace(self.x_min, self.x_max, 61)
 
-        def spline(C, rows, col, sign):
-            slope = sign * small_deformation_slope("skalak", C)
-            x = np.concatenate([[0.0], rows["Ca"].to_numpy()])
+        def spline(C, k, rows, col, sign):
+            xs = np.concatenate([[0.0], rows["Ca"].to_numpy() / k])
             y = np.concatenate([[1.0], rows[col].to_numpy()])
-            return CubicSpline(x, y, bc_type=((1, slope), "not-a-knot"))(ca)
+            if self.scaled:
+                # no first-order slope: for a hard capsule it holds only while
+                # Ca < ~1/(14 C) (where 3.75 Ca meets eq. 4.9's (Ca/C)^(1/2)), far
+                # below the first computed state; beyond, Lc - 1 grows like (Ca/C)^(1/2)
+                return CubicSpline(xs, y)(x)
+            slope = sign * small_deformation_slope("skalak", C)
+            return CubicSpline(xs, y, bc_type=((1, slope), "not-a-knot"))(x)
 
-        Lg = np.array([spline(C, r, "Lc", 1.0) for C, r in branches]).T
-        Sg = np.array([spline(C, r, "Sc", -1.0) for C, r in branches]).T
-        self._L = RectBivariateSpline(ca, logK, Lg, kx=3, ky=min(3, len(logK) - 1))
-        self._S = RectBivariateSpline(ca, logK, Sg, kx=3, ky=min(3, len(logK) - 1))
+        Lg = np.array([spline(C, k, r, "Lc", 1.0) for (C, r), k in
+                       zip(branches, scale, strict=True)]).T
+        Sg = np.array([spline(C, k, r, "Sc", -1.0) for (C, r), k in
+                       zip(branches, scale, strict=True)]).T
+        self._L = RectBivariateSpline(x, logK, Lg, kx=3, ky=min(3, len(logK) - 1))
+        self._S = RectBivariateSpline(x, logK, Sg, kx=3, ky=min(3, len(logK) - 1))
         self.first_computed_Ca = {C: float(r["Ca"].min()) for C, r in branches}
         self.logK_range = (float(logK.min()), float(logK.max()))
+
+    @classmethod
+    def panels(cls, table) -> list:
+        """The models that together cover the dataset's Skalak hardnesses: C = 0 to 1
+        on the common Ca range of the C = 0 branch (if it is in the table), 0 < C <= 10
+        in Ca, and C >= 10 in Ca/K (if there are enough hard branches)."""
+        out = []
+        for kw in (dict(C_min=-1e-9, C_max=1.0, name="0 <= C <= 1"),
+                   dict(name="0 < C <= 10"),
+                   dict(C_min=9.999, C_max=np.inf, scaled=True, name="C >= 10, in Ca/K")):
+            try:
+                out.append(cls(table, **kw))
+            except IdentificationError:
+                continue
+        if not out:
+            raise IdentificationError("no Skalak branches to identify with (run `make data`)")
+        return out
 
     @property
     def C_range(self):
         return tuple(float(np.expm1(v) / 2.0) for v in self.logK_range)
 
+    @property
+    def ca_min(self):
+        """The smallest Ca of the model's range (at its largest C when scaled)."""
+        return self.x_min * (np.exp(self.logK_range[1]) if self.scaled else 1.0)
+
+    @property
+    def ca_max(self):
+        """The largest Ca of the model's range (at its smallest C when scaled)."""
+        return self.x_max * (np.exp(self.logK_range[0]) if self.scaled else 1.0)
+
+    def ca_range(self, C: float) -> tuple:
+        """The Ca range the model covers at hardness C."""
+        k = 1.0 + 2.0 * C if self.scaled else 1.0
+        return self.x_min * k, self.x_max * k
+
     def __call__(self, Ca, C):
         """(Lc, Sc) at Ca (array) and hardness C."""
-        Ca = np.asarray(Ca, dtype=float)
-        lk = np.log1p(2.0 * C) * np.ones_like(Ca)
-        return self._L.ev(Ca, lk), self._S.ev(Ca, lk)
+        return self._eval_logK(Ca, np.log1p(2.0 * C))
 
     def _eval_logK(self, Ca, logK):
+        Ca = np.asarray(Ca, dtype=float)
         lk = logK * np.ones_like(Ca)
-        return self._L.ev(Ca, lk), self._S.ev(Ca, lk)
+        x = Ca / np.exp(lk) if self.scaled else Ca
+        return self._L.ev(x, lk), self._S.ev(x, lk)
+
+    def _eval_x(self, x, logK):
+        """(Lc, Sc) at the model's own variable x (Ca, or Ca/K when scaled)."""
+        lk = logK * np.ones_like(x)
+        return self._L.ev(x, lk), self._S.ev(x, lk)
 
 
 # ----------------------------------------------------------------------------
@@ -237,10 +304,12 @@ class Identification:
     correlation: float = np.nan
     model_C_range: tuple = (np.nan, np.nan)
     model_Ca_range: tuple = (np.nan, np.nan)
+    model: str = ""                 # which ShapeModel (panel) the result comes from
 
     def summary(self) -> str:
         if not self.identifiable:
             return f"not identifiable: {self.message}"
+        where = f" (model {self.model})" if self.model else ""
         return (f"C  = {self.C:.4g}  (95 % CI {self.C_ci95[0]:.4g} .. {self.C_ci95[1]:.4g})\n"
                 f"Gs = {self.Gs:.4g} N/m  (95 % CI {self.Gs_ci95[0]:.4g} .. "
                 f"{self.Gs_ci95[1]:.4g})\n"
@@ -248,7 +317,7 @@ class Identification:
                 f"{self.Ga_ci95[1]:.4g})\n"
                 f"reduced chi^2 = {self.chi2_reduced:.3g}, corr(log Gs, log K) = "
                 f"{self.correlation:.3f}; Ca of the points: "
-                + ", ".join(f"{c:.3g}" for c in self.Ca))
+                + ", ".join(f"{c:.3g}" for c in self.Ca) + where)
 
     def to_dict(self) -> dict:
         d = {k: getattr(self, k) for k in self.__dataclass_fields__}
@@ -269,9 +338,10 @@ def _refusals(active, lk_ci, model, res, chi2, dof, p_chi2) -> list:
     if active[0] != 0:
         # log Gs at its lower bound: the most deformed point at the model's largest Ca;
         # at its upper bound: the least deformed point at the model's smallest Ca
-        edge = ("largest", model.ca_max, "highest") if active[0] < 0 else \
-            ("smallest", model.ca_min, "lowest")
-        problems.append(f"the fit ran into the model's {edge[0]} Ca = {edge[1]:g} at the "
+        edge = ("largest", model.x_max, "highest") if active[0] < 0 else \
+            ("smallest", model.x_min, "lowest")
+        var = "Ca/K" if model.scaled else "Ca"
+        problems.append(f"the fit ran into the model's {edge[0]} {var} = {edge[1]:g} at the "
                         f"{edge[2]} flow rate (Gs is bounded there, the dataset's branches "
                         "end); the data lie outside the model")
     if lk_ci[0] < lo_k or lk_ci[1] > hi_k:
@@ -288,21 +358,25 @@ def _refusals(active, lk_ci, model, res, chi2, dof, p_chi2) -> list:
 
 
 def identify(exp: Experiment, model: ShapeModel, z: float = 1.959963984540054) -> Identification:
-    """Weighted least squares for (log Gs, log K); see the module docstring."""
+    """Weighted least squares for (log Gs, log K); see the module docstring.
+
+    The unknowns are (log Gs + s log K, log K) with s = 1 for a scaled model
+    (then the first is log Ga and x = Ca/K = mu G a / Ga) and s = 0 otherwise,
+    so that the model's range of x is a box in them."""
     from scipy.optimize import least_squares
 
     lo_k, hi_k = model.logK_range
-    base = exp.mu * exp.G * exp.a  # Ca * Gs
+    s = 1.0 if model.scaled else 0.0
+    base = exp.mu * exp.G * exp.a  # Ca * Gs, or x * Gs K when scaled
 
     def resid(p):
-        lgs, lk = p
-        Ca = base / np.exp(lgs)
-        L, S = model._eval_logK(Ca, lk)
+        lp, lk = p
+        L, S = model._eval_x(base / np.exp(lp), lk)
         return np.concatenate([(L - exp.L) / exp.sL, (S - exp.S) / exp.sS])
 
     n = exp.G.size
     common = dict(identifiable=False, model_C_range=model.C_range,
-                  model_Ca_range=(model.ca_min, model.ca_max))
+                  model_Ca_range=(model.ca_min, model.ca_max), model=model.name)
     n_rates = np.unique(exp.G).size
     if n_rates < 2:
         return Identification(message=f"need at least two distinct flow rates, got {n_rates} "
@@ -311,22 +385,24 @@ def identify(exp: Experiment, model: ShapeModel, z: float = 1.959963984540054) -
     # start: Gs from the length of the most deformed point at mid-range K
     best = None
     for lk0 in np.linspace(lo_k, hi_k, 5):
-        for ca0 in np.linspace(0.1 * model.ca_max, model.ca_max, 7):
-            lgs0 = np.log(base.max() / ca0)
-            r = resid([lgs0, lk0])
+        for x0 in np.linspace(0.1 * model.x_max, model.x_max, 7):
+            lp0 = np.log(base.max() / x0)
+            r = resid([lp0, lk0])
             c = float(r @ r)
             if best is None or c < best[0]:
-                best = (c, lgs0, lk0)
-    lgs_lo = np.log(base.max() / model.ca_max)
-    lgs_hi = np.log(base.min() / max(model.ca_min, 1e-3 * model.ca_max))
-    if lgs_lo > lgs_hi:
+                best = (c, lp0, lk0)
+    lp_lo = np.log(base.max() / model.x_max)
+    lp_hi = np.log(base.min() / max(model.x_min, 1e-3 * model.x_max))
+    if lp_lo > lp_hi:
         return Identification(message=(
             f"the flow rates span a factor {exp.G.max() / exp.G.min():.3g}, more than the "
-            f"model's Ca range {model.ca_min:g}..{model.ca_max:g} covers"), **common)
-    x0 = [np.clip(best[1], lgs_lo, lgs_hi), best[2]]
-    sol = least_squares(resid, x0, bounds=([lgs_lo, lo_k], [lgs_hi, hi_k]), x_scale=[1, 1],
+            f"model's range of {'Ca/K' if model.scaled else 'Ca'} "
+            f"{model.x_min:g}..{model.x_max:g} covers"), **common)
+    x0 = [np.clip(best[1], lp_lo, lp_hi), best[2]]
+    sol = least_squares(resid, x0, bounds=([lp_lo, lo_k], [lp_hi, hi_k]), x_scale=[1, 1],
                         xtol=1e-12, ftol=1e-12, gtol=1e-12)
-    lgs, lk = sol.x
+    lp, lk = sol.x
+    lgs = lp - s * lk
     J = sol.jac
     dof = max(2 * n - 2, 1)
     chi2 = float(sol.fun @ sol.fun) / dof
@@ -334,12 +410,23 @@ def identify(exp: Experiment, model: ShapeModel, z: float = 1.959963984540054) -
     p_chi2 = float(chi2_dist.sf(chi2 * dof, dof))
     Ca = base / np.exp(lgs)
     try:
-        cov = np.linalg.inv(J.T @ J)
+        cov_p = np.linalg.inv(J.T @ J)
     except np.linalg.LinAlgError:
-        cov = np.full((2, 2), np.inf)
-    if not np.all(np.isfinite(cov)) or np.linalg.cond(J.T @ J) > 1e12:
-        return Identification(message="the Jacobian is singular: C and Gs are not separated",
-                              Ca=Ca, **common)
+        cov_p = np.full((2, 2), np.inf)
+    if not np.all(np.isfinite(cov_p)) or np.linalg.cond(J.T @ J) > 1e12:
+        res = Identification(message="the Jacobian is singular: C and Gs are not separated",
+                             Ca=Ca, chi2_reduced=chi2, chi2_p=p_chi2, **common)
+        j0 = float(J[:, 0] @ J[:, 0])
+        if model.scaled and j0 > 0 and p_chi2 >= CHI2_P_MIN:
+            # the shape depends on x = mu G a / Ga alone: lp = log Ga is fixed
+            h = z / np.sqrt(j0)
+            res.Ga, res.Ga_ci95 = float(np.exp(lp)), (float(np.exp(lp - h)),
+                                                      float(np.exp(lp + h)))
+            res.message += (f"; what they do determine is Ga = Gs(1 + 2C), 95 % within "
+                            f"{res.Ga_ci95[0]:.3g} .. {res.Ga_ci95[1]:.3g} N/m")
+        return res
+    A = np.array([[1.0, -s], [0.0, 1.0]])      # (lp, lk) -> (log Gs, log K)
+    cov = A @ cov_p @ A.T
     s_lgs, s_lk = np.sqrt(np.diag(cov))
     corr = float(cov[0, 1] / (s_lgs * s_lk))
     lk_ci = (lk - z * s_lk, lk + z * s_lk)
@@ -348,8 +435,8 @@ def identify(exp: Experiment, model: ShapeModel, z: float = 1.959963984540054) -
                          C_ci95=(C_of(lk_ci[0]), C_of(lk_ci[1])), Gs=float(np.exp(lgs)),
                          Gs_ci95=(float(np.exp(lgs - z * s_lgs)), float(np.exp(lgs + z * s_lgs))),
                          Ca=Ca, residuals=sol.fun, chi2_reduced=chi2, chi2_p=p_chi2,
-                         correlation=corr,
-                         model_C_range=model.C_range, model_Ca_range=(model.ca_min, model.ca_max))
+                         correlation=corr, model_C_range=model.C_range,
+                         model_Ca_range=(model.ca_min, model.ca_max), model=model.name)
     # Ga = Gs K: log Ga = lgs + lk, variance by the delta method
     s_lga = float(np.sqrt(cov[0, 0] + cov[1, 1] + 2 * cov[0, 1]))
     res.Ga = float(np.exp(lgs + lk))
@@ -358,10 +445,35 @@ def identify(exp: Experiment, model: ShapeModel, z: float = 1.959963984540054) -
     if problems:
         res.identifiable = False
         res.message = "; ".join(problems)
+        separable = not any("do not separate" in p for p in problems)
+        fits = p_chi2 >= CHI2_P_MIN and sol.active_mask[0] == 0
+        if not separable and fits:
+            # the fit stands but C is not separated from Gs: say what the data do fix
+            res.message += (f"; what they do determine is Ga = Gs(1 + 2C), 95 % within "
+                            f"{res.Ga_ci95[0]:.3g} .. {res.Ga_ci95[1]:.3g} N/m")
+        keep = ("Ga",) if (not separable and fits) else ()
         for k in ("C", "Gs", "Ga"):
+            if k in keep:
+                continue
             setattr(res, k, np.nan)
             setattr(res, f"{k}_ci95", (np.nan, np.nan))
     return res
+
+
+def identify_best(exp: Experiment, models: list) -> Identification:
+    """``identify`` with each model of ``ShapeModel.panels``: the identifiable
+    result with the smallest reduced chi^2; if none is identifiable, the
+    refusal of the model that fits best, with the others' reasons appended."""
+    results = [identify(exp, m) for m in models]
+    ok = [r for r in results if r.identifiable]
+    if ok:
+        return min(ok, key=lambda r: r.chi2_reduced)
+    fitted = [r for r in results if np.isfinite(r.chi2_reduced)]
+    best = min(fitted, key=lambda r: r.chi2_reduced) if fitted else results[0]
+    others = [f"[{r.model}] {r.message}" for r in results if r is not best]
+    if others:
+        best.message = f"[{best.model}] {best.message}; " + "; ".join(others)
+    return best
 
 
 def plot_identification(exp: Experiment, model: ShapeModel, result: Identification, path):
@@ -370,13 +482,15 @@ def plot_identification(exp: Experiment, model: ShapeModel, result: Identificati
     import matplotlib.pyplot as plt
 
     fig, axs = plt.subplots(1, 2, figsize=(11, 4.2))
-    ca = np.linspace(model.ca_min, model.ca_max, 200)
+    def curve(C):
+        return model(np.linspace(*model.ca_range(C), 200), C)
+
     for C in model.C_values:
-        L, S = model(ca, C)
+        L, S = curve(C)
         axs[0].plot(L, S, color="0.8", lw=0.8)
         axs[0].text(L[-1], S[-1], f" C={C:g}", fontsize=7, color="0.5")
     if result.identifiable:
-        L, S = model(ca, result.C)
+        L, S = curve(result.C)
         axs[0].plot(L, S, "k-", lw=2, label=f"model, C = {result.C:.3g}")
         Lf, Sf = model(result.Ca, result.C)
         axs[0].plot(Lf, Sf, "kx", label="model at fitted Ca")
