@@ -154,6 +154,9 @@ class Measurements:
     residual: float
     volume_error: float
     version: str
+    newton_iterations: int   # of the solve that made the state (its last continuation step)
+    gmres_iterations: int
+    wall_time: float         # seconds of that solve
     Lc: float
     Sc: float
     Wc: float
@@ -260,4 +263,7 @@ def measure(state) -> Measurements:
                         ring_ratio=r.ratio if r.layers else float("nan"), rim=r.rim,
                         rim_ratio=r.rim_ratio if r.rim else float("nan"),
                         converged=state.converged, residual=state.residual,
-                        volume_error=state.volume_error, version=state.version, **vals)
+                        volume_error=state.volume_error, version=state.version,
+                        newton_iterations=state.iterations,
+                        gmres_iterations=state.linear_iterations, wall_time=state.wall_time,
+                        **vals)
