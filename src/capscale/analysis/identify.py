@@ -382,15 +382,19 @@ def identify(exp: Experiment, model: ShapeModel, z: float = 1.959963984540054) -
         return Identification(message=f"need at least two distinct flow rates, got {n_rates} "
                               f"in {n} rows (2 unknowns, and one rate gives only one shape)",
                               **common)
-    # start: Gs from the length of the most deformed point at mid-range K
-    best = None
+    # starts: for each of five K across the model's range, the Gs (from the most
+    # deformed point) that fits best there; the fit runs from each (a hard capsule's
+    # misfit has more than one valley along C) and keeps the least chi^2
+    starts = []
     for lk0 in np.linspace(lo_k, hi_k, 5):
+        best = None
         for x0 in np.linspace(0.1 * model.x_max, model.x_max, 7):
             lp0 = np.log(base.max() / x0)
             r = resid([lp0, lk0])
             c = float(r @ r)
             if best is None or c < best[0]:
                 best = (c, lp0, lk0)
+        starts.append(best)
     lp_lo = np.log(base.max() / model.x_max)
     lp_hi = np.log(base.min() / max(model.x_min, 1e-3 * model.x_max))
     if lp_lo > lp_hi:
@@ -398,9 +402,10 @@ def identify(exp: Experiment, model: ShapeModel, z: float = 1.959963984540054) -
             f"the flow rates span a factor {exp.G.max() / exp.G.min():.3g}, more than the "
             f"model's range of {'Ca/K' if model.scaled else 'Ca'} "
             f"{model.x_min:g}..{model.x_max:g} covers"), **common)
-    x0 = [np.clip(best[1], lp_lo, lp_hi), best[2]]
-    sol = least_squares(resid, x0, bounds=([lp_lo, lo_k], [lp_hi, hi_k]), x_scale=[1, 1],
-                        xtol=1e-12, ftol=1e-12, gtol=1e-12)
+    sol = min((least_squares(resid, [np.clip(lp0, lp_lo, lp_hi), lk0],
+                             bounds=([lp_lo, lo_k], [lp_hi, hi_k]), x_scale=[1, 1],
+                             xtol=1e-12, ftol=1e-12, gtol=1e-12)
+               for _, lp0, lk0 in starts), key=lambda s: s.cost)
     lp, lk = sol.x
     lgs = lp - s * lk
     J = sol.jac
