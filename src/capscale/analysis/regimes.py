@@ -75,14 +75,17 @@ class CollapseFit:
         return self.a * Lc ** 2.5 + self.b * C * Lc ** 2
 
 
-def collapse_fit(table, min_Lc: float = 1.5, min_C: float = 0.5) -> CollapseFit:
+def collapse_fit(table, min_Lc: float = 1.5, min_C: float = 0.5,
+                 max_C: float = np.inf) -> CollapseFit:
     """Fit eq. 4.9 with one prefactor per term to every Skalak state with
-    C >= min_C (the spindle capsules and harder: the lamellar ones follow
-    eq. 4.18 instead) and L_c >= min_Lc: weighted least squares (statsmodels
-    WLS, weights 1/Ca^2, i.e. relative misfits) without intercept."""
+    min_C <= C <= max_C (by default the spindle capsules and harder: the
+    lamellar ones follow eq. 4.18 instead) and L_c >= min_Lc: weighted least
+    squares (statsmodels WLS, weights 1/Ca^2, i.e. relative misfits) without
+    intercept."""
     import statsmodels.api as sm
 
-    t = table[(table["law"] == "skalak") & (table["C"] >= min_C) & (table["Lc"] >= min_Lc)]
+    t = table[(table["law"] == "skalak") & (table["C"] >= min_C) & (table["C"] <= max_C)
+              & (table["Lc"] >= min_Lc)]
     if len(t) < 3 or t["C"].nunique() < 2:
         raise ValueError(f"collapse_fit needs states of two or more Skalak branches with "
                          f"C >= {min_C} and L_c >= {min_Lc}; found {len(t)} states")
