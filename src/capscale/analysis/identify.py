@@ -153,9 +153,7 @@ class ShapeModel:
 
     def _eval_logK(self, Ca, logK):
         Ca = np.asarray(Ca, dtype=float)
-        lk = logK * np.ones_like(Ca)
-        x = Ca / np.exp(lk) if self.scaled else Ca
-        return self._L.ev(x, lk), self._S.ev(x, lk)
+        return self._eval_x(Ca / np.exp(logK) if self.scaled else Ca, logK)
 
     def _eval_x(self, x, logK):
         """(Lc, Sc) at the model's own variable x (Ca, or Ca/K when scaled)."""
@@ -427,8 +425,7 @@ def identify(exp: Experiment, model: ShapeModel, z: float = 1.959963984540054) -
             h = z / np.sqrt(j0)
             res.Ga, res.Ga_ci95 = float(np.exp(lp)), (float(np.exp(lp - h)),
                                                       float(np.exp(lp + h)))
-            res.message += (f"; what they do determine is Ga = Gs(1 + 2C), 95 % within "
-                            f"{res.Ga_ci95[0]:.3g} .. {res.Ga_ci95[1]:.3g} N/m")
+            res.message += _ga_clause(res.Ga_ci95)
         return res
     A = np.array([[1.0, -s], [0.0, 1.0]])      # (lp, lk) -> (log Gs, log K)
     cov = A @ cov_p @ A.T
@@ -454,8 +451,7 @@ def identify(exp: Experiment, model: ShapeModel, z: float = 1.959963984540054) -
         fits = p_chi2 >= CHI2_P_MIN and sol.active_mask[0] == 0
         if not separable and fits:
             # the fit stands but C is not separated from Gs: say what the data do fix
-            res.message += (f"; what they do determine is Ga = Gs(1 + 2C), 95 % within "
-                            f"{res.Ga_ci95[0]:.3g} .. {res.Ga_ci95[1]:.3g} N/m")
+            res.message += _ga_clause(res.Ga_ci95)
         keep = ("Ga",) if (not separable and fits) else ()
         for k in ("C", "Gs", "Ga"):
             if k in keep:
@@ -463,6 +459,12 @@ def identify(exp: Experiment, model: ShapeModel, z: float = 1.959963984540054) -
             setattr(res, k, np.nan)
             setattr(res, f"{k}_ci95", (np.nan, np.nan))
     return res
+
+
+def _ga_clause(ci95) -> str:
+    """What a fit that does not separate C from Gs still determines: Ga = Gs K."""
+    return (f"; what they do determine is Ga = Gs(1 + 2C), 95 % within "
+            f"{ci95[0]:.3g} .. {ci95[1]:.3g} N/m")
 
 
 def identify_best(exp: Experiment, models: list) -> Identification:
