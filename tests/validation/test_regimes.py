@@ -5,6 +5,10 @@ import pytest
 from capscale.analysis.regimes import collapse_fit, share_crossover, stress_terms
 from capscale.dataset import load_table
 
+# the spindle branches whose eq. 4.5/4.9 behaviour these tests assert (the hard
+# branches, C > 10, are tested in tests/validation/test_hardness.py)
+SPINDLE = (0.5, 10.0)
+
 
 @pytest.fixture(scope="module")
 def table():
@@ -16,7 +20,7 @@ def test_the_lateral_share_grows_with_hardness_at_a_given_length(table):
     of eq. 4.5 rises with C over every spindle branch (0.5 <= C <= 10), as eq.
     4.9's C L_c^2 term says it should (the hard branches: tests/validation/
     test_hardness.py)."""
-    t = stress_terms(table[(table.law == "skalak") & (table.C >= 0.5) & (table.C <= 10)])
+    t = stress_terms(table[(table.law == "skalak") & table.C.between(*SPINDLE)])
     shares = []
     for C, r in sorted(t.groupby("C")):
         r = r.sort_values("Lc")
@@ -43,6 +47,6 @@ def test_one_formula_for_every_spindle_branch(table):
     """Eq. 4.9 with one prefactor per term, fitted over every spindle branch
     (0.5 <= C <= 10) at L_c >= 1.5, describes each branch to about 10 % (rms
     relative misfit; measured on 0.2.0: 0.104, 0.09-0.11 per branch)."""
-    f = collapse_fit(table, min_Lc=1.5, max_C=10.0)
+    f = collapse_fit(table, min_Lc=1.5, min_C=SPINDLE[0], max_C=SPINDLE[1])
     assert f.a > 0 and f.b > 0 and f.hardness[1] >= 10.0
     assert f.rms_relative < 0.15 and max(f.by_branch.values()) < 0.2

@@ -88,7 +88,7 @@ def collapse_fit(table, min_Lc: float = 1.5, min_C: float = 0.5,
               & (table["Lc"] >= min_Lc)]
     if len(t) < 3 or t["C"].nunique() < 2:
         raise ValueError(f"collapse_fit needs states of two or more Skalak branches with "
-                         f"C >= {min_C} and L_c >= {min_Lc}; found {len(t)} states")
+                         f"{min_C} <= C <= {max_C} and L_c >= {min_Lc}; found {len(t)} states")
     L, C, Ca = (t[k].to_numpy(dtype=float) for k in ("Lc", "C", "Ca"))
     X = np.column_stack([L ** 2.5, C * L ** 2])
     res = sm.WLS(Ca, X, weights=1.0 / Ca ** 2).fit()
