@@ -91,7 +91,8 @@ def _cmd_solve(args) -> int:
     if args.continuation == "arclength" and initial is None:
         raise CLIError("--continuation arclength follows the branch from a state: give --from")
     st = solve(args.law, args.C, args.Ca, resolution=args.resolution, initial=initial,
-               tol=args.tol, slow_newton=args.slow_newton, verbose=args.verbose,
+               tol=args.tol, slow_newton=args.slow_newton,
+               precond_extension=args.precond_extension, verbose=args.verbose,
                progress=progress, continuation=args.continuation)
     if st.converged:
         if out:
@@ -435,6 +436,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="once a full Newton step reduces max |u| by less than this factor, "
                         "take the Jacobian's shape derivative with the residual's quadrature "
                         "(0.5 rescues solves that stagnate at pointed ends; default 0: off)")
+    s.add_argument("--precond-extension", type=_number("precond-extension", 0.0), default=1.0,
+                   help="weight of the Ca E term in the Newton preconditioner (1, the default: "
+                        "the elastic Jacobian; 0 is much better for hard membranes, C >~ 100)")
     s.add_argument("--continuation", choices=("natural", "arclength"), default="natural",
                    help="how the solve follows the branch from --from: steps in Ca "
                         "(natural, the default) or pseudo-arclength steps, which pass "

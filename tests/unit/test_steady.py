@@ -124,3 +124,38 @@ def test_slow_newton_switches_to_the_exact_shape_derivative(monkeypatch):
     assert st.converged and st.iterations <= 6, (st.reason, st.history)
     st = capscale.solve("skalak", 1.0, 0.4, resolution=8, initial=start, max_newton=30)
     assert not st.converged and "stagnated" in st.reason
+
+
+def test_precond_extension_weighs_only_the_extension_diagonal(state_c1):
+    """``precond_extension`` scales the Ca E diagonal of the preconditioner
+    and nothing else; the solve reaches the same state with either weight
+    (the preconditioner moves GMRES, not the fixed point); a weight outside
+    [0, 1] is refused."""
+    from capscale.solver import newton
+    from capscale.solver.stokes import single_layer_matrix
+
+    st = state_c1
+    prob = Problem.make("skalak", 1.0, st.Ca, st.resolution)
+    A = single_layer_matrix(prob.mesh, st.x, prob.plan(st.x))
+    J1 = newton.elastic_jacobian(prob, st.x, A)
+    J0 = newton.elastic_jacobian(prob, st.x, A, extension=0.0)
+    D = J1 - J0
+    fr = prob.mesh.free.ravel()
+    expected = st.Ca * np.tile(newton.EXTENSION, prob.mesh.n_nodes)[fr]
+    assert np.allclose(np.diag(D), expected, rtol=0.0, atol=1e-12 * np.abs(J0).max())
+    assert np.count_nonzero(D - np.diag(np.diag(D))) == 0
+    # and the Newton preconditioner takes its weight from the options
+    nu = np.zeros_like(st.x)
+    P = [newton.Newton(prob, st.x, newton.SolverOptions(precond_extension=w))
+         .preconditioner_matrix(st.x, A, nu) for w in (1.0, 0.25)]
+    dP = np.diag(P[0] - P[1])[:-1] * max(st.Ca, 1e-12)
+    assert np.allclose(dP, 0.75 * expected, rtol=0.0, atol=1e-12 * np.abs(J0).max())
+
+    a = capscale.solve("skalak", 1.0, 0.6, resolution=8, initial=st, tol=1e-8)
+    b = capscale.solve("skalak", 1.0, 0.6, resolution=8, initial=st, tol=1e-8,
+                       precond_extension=0.0)
+    assert a.converged and b.converged
+    assert np.abs(a.x - b.x).max() < 1e-6
+    for bad in (-0.1, 1.5, float("nan")):
+        with pytest.raises(ValueError, match="precond_extension"):
+            capscale.solve("skalak", 1.0, 0.6, resolution=8, initial=st, precond_extension=bad)

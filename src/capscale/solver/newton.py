@@ -78,7 +78,10 @@ class SolverOptions:
     ``prestretch`` and then releases it.  ``slow_newton`` > 0: once a full
     Newton step reduces max|u| by less than this factor, the Jacobian takes
     the shape derivative with the residual's rule instead of the cheap one
-    (0: never; RESCUE_SLOW_NEWTON = 0.5 rescues the pointed ends)."""
+    (0: never; RESCUE_SLOW_NEWTON = 0.5 rescues the pointed ends).
+    ``precond_extension`` weighs the Ca E term of the preconditioner (1: the
+    elastic Jacobian; 0: without it, which hard membranes need, see
+    :func:`elastic_jacobian`)."""
 
     tol: float = 1e-6
     vol_tol: float = 1e-6
@@ -89,12 +92,13 @@ class SolverOptions:
     direct_ca: float = 0.02
     min_step_fraction: float = 1.0 / 64.0
     slow_newton: float = 0.0
+    precond_extension: float = 1.0
 
     # (low, high) of each field, both inclusive
     _BOUNDS = dict(tol=(1e-13, 1e-2), vol_tol=(1e-13, 1e-2), max_newton=(1, 200),
                    gmres_tol=(1e-10, 0.5), ca_step=(1e-6, 100.0), prestretch=(1.0, 2.0),
                    direct_ca=(0.0, 100.0), min_step_fraction=(1e-9, 1.0),
-                   slow_newton=(0.0, 1.0))
+                   slow_newton=(0.0, 1.0), precond_extension=(0.0, 1.0))
 
     def __post_init__(self):
         for f in fields(self):
@@ -155,17 +159,27 @@ class SolveResult:
                        history=list(earlier.history) + list(self.history))
 
 
-def elastic_jacobian(prob: Problem, x: np.ndarray, A: np.ndarray) -> np.ndarray:
+def elastic_jacobian(prob: Problem, x: np.ndarray, A: np.ndarray,
+                     extension: float = 1.0) -> np.ndarray:
     """du/dx without the shape derivative of the Stokes operator,
-    Ca E - A K / 8pi, on the free coordinates (K the exact membrane
-    stiffness; A the single-layer matrix at x)."""
+    extension * Ca E - A K / 8pi, on the free coordinates (K the exact
+    membrane stiffness; A the single-layer matrix at x).
+
+    ``extension`` < 1 is for preconditioning only.  At a steady state the
+    fluid inside the membrane is at rest, so the disturbance flow there is
+    -Ca E x; moving a collocation point through it is part of the shape
+    derivative left out here, and it cancels the imposed flow's Ca E in the
+    full Jacobian (exactly for tangential motions).  For a hard membrane
+    (Ca ~ C) that term dwarfs the shear stiffness, and keeping it spoils the
+    preconditioner."""
     K = membrane_stiffness(prob.mesh, prob.ref, x, prob.law, prob.C)
     fr = prob.mesh.free.ravel()
     # the free rows and columns of A K: one dense BLAS product (K is
     # element-block dense, ~40 % of 3nn columns per row, so a sparse
     # product is slower)
     J = -(A[fr] @ K[:, fr].toarray()) / (8.0 * np.pi)
-    J[np.diag_indices_from(J)] += prob.Ca * np.tile(EXTENSION, prob.mesh.n_nodes)[fr]
+    J[np.diag_indices_from(J)] += extension * prob.Ca * np.tile(EXTENSION,
+                                                                 prob.mesh.n_nodes)[fr]
     return J
 
 
@@ -256,8 +270,9 @@ class Newton:
         return plan_single_layer(self.mesh, x, JACOBIAN_RULE)
 
     def preconditioner_matrix(self, x, A, nu):
-        """P = [Ca E - A K/8pi, n; dV/dx, 0] (scaled) on the free coordinates."""
-        J = elastic_jacobian(self.p, x, A)
+        """P = [w Ca E - A K/8pi, n; dV/dx, 0] (scaled) on the free coordinates,
+        w = ``precond_extension``."""
+        J = elastic_jacobian(self.p, x, A, self.opt.precond_extension)
         fr = self.free
         scale = self.scale
         P = np.zeros((self.nf + 1, self.nf + 1))
