@@ -17,6 +17,7 @@ from numba import njit, prange
 
 from .quadrature import (COL_DIST, COL_ELEMENT, COL_ETA, COL_IMAGE, COL_TARGET, COL_TIER,
                          COL_XI, N_COLS, TIER_POLAR, TIER_SINGULAR, TIER_UPSAMPLED)
+from .projection import _interp_fields, closest_point, project_to_element
 from .spectral import lagrange_weights
 
 
@@ -77,63 +78,14 @@ def element_sizes(xe):
 
 
 @njit(cache=True)
-def _interp_fields(F, xn, bw, s, t, lx, ly, out):
-    """x, t_xi, t_eta at parametric (s, t) of one element (F: n, n, 9) -> out[9]."""
-    n = xn.shape[0]
-    lagrange_weights(xn, bw, s, lx)
-    lagrange_weights(xn, bw, t, ly)
-    for f in range(9):
-        out[f] = 0.0
-    for k in range(n):
-        for l in range(n):
-            w = lx[k] * ly[l]
-            for f in range(9):
-                out[f] += w * F[k, l, f]
-
-
-@njit(cache=True)
-def project_to_element(Fe, xn, bw, p, s0, t0):
-    """Closest point of an element to p: Gauss-Newton on the interpolant,
-    clamped to [-1, 1]^2, from the parameters (s0, t0).  ``Fe`` (n, n, 9)
-    holds (x, t_xi, t_eta) at the element's nodes.  Returns (s, t, distance)."""
-    n = xn.shape[0]
-    lx = np.empty(n)
-    ly = np.empty(n)
-    v = np.empty(9)
-    s = s0
-    t = t0
-    for _ in range(12):
-        _interp_fields(Fe, xn, bw, s, t, lx, ly, v)
-        d0 = v[0] - p[0]
-        d1 = v[1] - p[1]
-        d2 = v[2] - p[2]
-        g1 = v[3] * d0 + v[4] * d1 + v[5] * d2
-        g2 = v[6] * d0 + v[7] * d1 + v[8] * d2
-        a11 = v[3] * v[3] + v[4] * v[4] + v[5] * v[5]
-        a12 = v[3] * v[6] + v[4] * v[7] + v[5] * v[8]
-        a22 = v[6] * v[6] + v[7] * v[7] + v[8] * v[8]
-        det = a11 * a22 - a12 * a12
-        ds = -(a22 * g1 - a12 * g2) / det
-        dt = -(-a12 * g1 + a11 * g2) / det
-        sn = min(1.0, max(-1.0, s + ds))
-        tn = min(1.0, max(-1.0, t + dt))
-        step = abs(sn - s) + abs(tn - t)
-        s = sn
-        t = tn
-        if step < 1e-13:
-            break
-    _interp_fields(Fe, xn, bw, s, t, lx, ly, v)
-    d = np.sqrt((v[0] - p[0]) ** 2 + (v[1] - p[1]) ** 2 + (v[2] - p[2]) ** 2)
-    return s, t, d
-
-
-@njit(cache=True)
-def classify_pairs(x, F, conn, fixed, images, xn, bw, near, polar):
+def classify_pairs(x, F, conn, fixed, images, xn, bw, near, polar, exact):
     """For every (target node, image, element) decide the quadrature tier
     (quadrature.py): far (GLL, not listed), singular (the target is a node of
     the image element), near polar (closest point closer than ``polar`` * h_e)
     or upsampled (closer than ``near`` * h_e), h_e the element diameter.
-    ``F`` (E, n, n, 9): element fields (x, t_xi, t_eta).
+    ``F`` (E, n, n, 9): element fields (x, t_xi, t_eta).  The closest point
+    is :func:`~capscale.solver.projection.closest_point` when ``exact``, else
+    the 0.2 clamped Gauss-Newton from the nearest node.
 
     Returns excl (nt, 8, E) bool and the plan table of the listed pairs
     (columns COL_TARGET ... COL_TIER).
@@ -184,7 +136,10 @@ def classify_pairs(x, F, conn, fixed, images, xn, bw, near, polar):
                                 ll = l
                     if np.sqrt(best) > near * h[e]:
                         continue
-                    xi0, eta0, dist = project_to_element(F[e], xn, bw, p, xn[kk], xn[ll])
+                    if exact:
+                        xi0, eta0, dist = closest_point(F[e], xn, bw, p)
+                    else:
+                        xi0, eta0, dist = project_to_element(F[e], xn, bw, p, xn[kk], xn[ll])
                     if dist > near * h[e]:
                         continue
                     tier = TIER_POLAR if dist < polar * h[e] else TIER_UPSAMPLED

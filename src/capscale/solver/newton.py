@@ -47,9 +47,14 @@ ARMIJO = 1e-4                   # sufficient decrease |R(z + a dz)| < (1 - ARMIJ
 # to its exact zero)
 PLAN_RENEWAL_MOVE = 2e-2
 PLAN_FROZEN_RESIDUAL = 1e-4
-# a converged state must have |m|/(G a) <= MULTIPLIER_FACTOR * tol: a larger
-# uniform normal velocity means the discretisation leaks volume
+# a converged state must have |m|/(G a) <= MULTIPLIER_FACTOR * max(tol,
+# MULTIPLIER_FLOOR): a larger uniform normal velocity means the discretisation
+# leaks volume.  The floor keeps tight tolerances from refusing sound meshes:
+# the leak of a sound mesh is set by the quadrature, not by tol (measured:
+# neo-Hookean, Ca = 0.2, orders 5-8: 7e-9 ... 1.9e-7, moving with round-off
+# changes of the rule), so at tol = 1e-9 a bound of 100 tol = 1e-7 refused it.
 MULTIPLIER_FACTOR = 100.0
+MULTIPLIER_FLOOR = 1e-7
 FD_EPS = 1e-7                   # relative finite-difference step of J v
 # the shape derivative of the Jacobian products can switch from JACOBIAN_RULE
 # to the residual's own rule once a full Newton step (no backtracking) reduced
@@ -266,8 +271,10 @@ class Newton:
         return jv
 
     def shape_plan(self, x):
-        """The cheap quadrature plan of the shape derivative in J v at x."""
-        return plan_single_layer(self.mesh, x, JACOBIAN_RULE)
+        """The cheap quadrature plan of the shape derivative in J v at x (with
+        the closest-point routine of the residual's rule)."""
+        return plan_single_layer(self.mesh, x, replace(JACOBIAN_RULE,
+                                                       projection=self.p.rule.projection))
 
     def preconditioner_matrix(self, x, A, nu):
         """P = [w Ca E - A K/8pi, n; dV/dx, 0] (scaled) on the free coordinates,
@@ -335,7 +342,7 @@ class Newton:
         verr = abs(info["vol"] - V0) / V0
         if umax <= self.opt.tol and verr <= self.opt.vol_tol:
             mult = abs(m_now) / self.scale
-            bound = MULTIPLIER_FACTOR * self.multiplier_tol
+            bound = MULTIPLIER_FACTOR * max(self.multiplier_tol, MULTIPLIER_FLOOR)
             if mult <= bound:
                 return umax, verr, "converged"
             return umax, verr, (f"volume multiplier |m|/Ga = {mult:.1e} > {bound:g}: the "

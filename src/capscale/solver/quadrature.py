@@ -16,6 +16,12 @@ The polar rule's angular pieces follow the parametric ray length; with
 ``aniso`` > 1 they also follow the apex metric, so that stretched elements get
 angular nodes where the integrand peaks (off by default).
 
+The distance d, and the apex of the polar rule, come from a closest-point
+projection onto the element (solver/projection.py): ``projection`` chooses
+the routine ("gauss-newton", the default of numerics 0.2, or "active-set",
+which finds the true closest point where the former stalls on stretched
+elements; it becomes the default with the next regeneration of the data).
+
 A ``QuadratureRule`` holds these numbers; a ``SingleLayerPlan`` the pairs
 that need the first three tiers, as a float table whose columns are named by
 the ``COL_*`` constants below (the numba kernels read it by these names).
@@ -33,6 +39,8 @@ N_COLS = 7
 TIER_SINGULAR, TIER_POLAR, TIER_UPSAMPLED = 0, 1, 2
 TIER_NAMES = {TIER_SINGULAR: "singular", TIER_POLAR: "near_polar",
               TIER_UPSAMPLED: "upsampled"}
+# closest-point routines of the plan (solver/projection.py)
+PROJECTIONS = ("gauss-newton", "active-set")
 
 
 @dataclass(frozen=True)
@@ -41,7 +49,7 @@ class QuadratureRule:
 
     ``q`` (polar rule, points per direction) defaults to order + 5 of the
     mesh (``n + 4`` with n = order + 1 nodes), ``q_up`` (upsampled Gauss
-    rule) to 2n.
+    rule) to 2n.  ``projection``: see the module docstring.
     """
 
     near: float = 0.6
@@ -49,6 +57,7 @@ class QuadratureRule:
     q: int | None = None
     q_up: int | None = None
     aniso: float = 0.0
+    projection: str = "gauss-newton"
 
     def __post_init__(self):
         for k in ("near", "polar"):
@@ -64,6 +73,9 @@ class QuadratureRule:
         a = self.aniso
         if not (isinstance(a, (int, float)) and (a == 0.0 or 1.0 < float(a) <= 10.0)):
             raise ValueError(f"quadrature aniso must be 0 (off) or in (1, 10], got {a!r}")
+        if self.projection not in PROJECTIONS:
+            raise ValueError(f"quadrature projection must be one of {PROJECTIONS}, got "
+                             f"{self.projection!r}")
 
     @classmethod
     def from_dict(cls, d: dict | None) -> "QuadratureRule":

@@ -49,7 +49,7 @@ def plan_single_layer(mesh: OctantMesh, x: np.ndarray, rule: QuadratureRule | No
         rule = QuadratureRule.from_dict({**rule.__dict__, **overrides})
     excl, rows = classify_pairs(np.ascontiguousarray(x), packed_fields(mesh, x), mesh.conn,
                                 mesh.fixed, images, mesh.xi, mesh.bw, float(rule.near),
-                                float(rule.polar))
+                                float(rule.polar), rule.projection == "active-set")
     rows = np.ascontiguousarray(rows[np.argsort(rows[:, COL_TARGET], kind="stable")])
     return SingleLayerPlan(excl, rows, target_offsets(rows, x.shape[0]), rule,
                            rule.polar_order(mesh.n), rule.upsampled_order(mesh.n))

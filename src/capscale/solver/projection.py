@@ -1,0 +1,258 @@
+"""Closest point of a spectral element to a point (numba kernels).
+
+The near-singular quadrature centres its polar rule at the point of an element
+closest to the target, and its tier is decided by that distance; resampling
+between meshes locates material points the same way.  On the element the
+surface is the tensor Lagrange interpolant x(s, t), (s, t) in [-1, 1]^2, and
+the closest point minimises f(s, t) = |x(s, t) - p|^2 / 2 there.
+
+Two routines:
+
+* :func:`project_to_element` (numerics 0.2): Gauss-Newton clamped to the
+  square, from one start and without a line search.  On strongly curved,
+  stretched elements (the rings at a pointed tip) it overshoots and stalls on
+  the boundary away from the minimum: on the dataset's long ends the apex was
+  off by more than 1e-3 of the element size on 44-795 pairs per state, by up to
+  0.57 of it (``experiments/closest_point.py``).
+* :func:`closest_point`: a projected Gauss-Newton with an active set and a
+  sufficient-decrease line search, started from the nearest node and from the
+  next best nodal local minimum (a wrapped tip element can have two basins).
+  Chosen by ``QuadratureRule(projection="active-set")``.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .spectral import lagrange_weights
+
+# a line-search step is taken when it gains at least this share of the decrease
+# the Gauss-Newton model predicts for it
+PROJECTION_SUFFICIENT_DECREASE = 0.1
+# Gauss-Newton steps of one descent, and halvings of one step
+PROJECTION_MAX_STEPS = 60
+PROJECTION_MAX_HALVINGS = 40
+# a descent stops once its parameter step is below this (the distance is
+# stationary there: its error is of the order of the step squared)
+PROJECTION_STEP_TOL = 1e-9
+
+
+@njit(cache=True)
+def _interp_fields(F, xn, bw, s, t, lx, ly, out):
+    """x, t_xi, t_eta at parametric (s, t) of one element (F: n, n, 9) -> out[9]."""
+    n = xn.shape[0]
+    lagrange_weights(xn, bw, s, lx)
+    lagrange_weights(xn, bw, t, ly)
+    for f in range(9):
+        out[f] = 0.0
+    for k in range(n):
+        for l in range(n):
+            w = lx[k] * ly[l]
+            for f in range(9):
+                out[f] += w * F[k, l, f]
+
+
+@njit(cache=True)
+def project_to_element(Fe, xn, bw, p, s0, t0):
+    """Closest point of an element to p: Gauss-Newton on the interpolant,
+    clamped to [-1, 1]^2, from the parameters (s0, t0).  ``Fe`` (n, n, 9)
+    holds (x, t_xi, t_eta) at the element's nodes.  Returns (s, t, distance).
+    The numerics-0.2 routine (see the module docstring)."""
+    n = xn.shape[0]
+    lx = np.empty(n)
+    ly = np.empty(n)
+    v = np.empty(9)
+    s = s0
+    t = t0
+    for _ in range(12):
+        _interp_fields(Fe, xn, bw, s, t, lx, ly, v)
+        d0 = v[0] - p[0]
+        d1 = v[1] - p[1]
+        d2 = v[2] - p[2]
+        g1 = v[3] * d0 + v[4] * d1 + v[5] * d2
+        g2 = v[6] * d0 + v[7] * d1 + v[8] * d2
+        a11 = v[3] * v[3] + v[4] * v[4] + v[5] * v[5]
+        a12 = v[3] * v[6] + v[4] * v[7] + v[5] * v[8]
+        a22 = v[6] * v[6] + v[7] * v[7] + v[8] * v[8]
+        det = a11 * a22 - a12 * a12
+        ds = -(a22 * g1 - a12 * g2) / det
+        dt = -(-a12 * g1 + a11 * g2) / det
+        sn = min(1.0, max(-1.0, s + ds))
+        tn = min(1.0, max(-1.0, t + dt))
+        step = abs(sn - s) + abs(tn - t)
+        s = sn
+        t = tn
+        if step < 1e-13:
+            break
+    _interp_fields(Fe, xn, bw, s, t, lx, ly, v)
+    d = np.sqrt((v[0] - p[0]) ** 2 + (v[1] - p[1]) ** 2 + (v[2] - p[2]) ** 2)
+    return s, t, d
+
+
+@njit(cache=True)
+def _distance_model(Fe, xn, bw, p, s, t, lx, ly, v, out):
+    """f = |x(s, t) - p|^2 / 2, its gradient (g1, g2) and the Gauss-Newton
+    Hessian (a11, a12, a22) at (s, t) -> out[6]."""
+    _interp_fields(Fe, xn, bw, s, t, lx, ly, v)
+    d0 = v[0] - p[0]
+    d1 = v[1] - p[1]
+    d2 = v[2] - p[2]
+    out[0] = 0.5 * (d0 * d0 + d1 * d1 + d2 * d2)
+    out[1] = v[3] * d0 + v[4] * d1 + v[5] * d2
+    out[2] = v[6] * d0 + v[7] * d1 + v[8] * d2
+    out[3] = v[3] * v[3] + v[4] * v[4] + v[5] * v[5]
+    out[4] = v[3] * v[6] + v[4] * v[7] + v[5] * v[8]
+    out[5] = v[6] * v[6] + v[7] * v[7] + v[8] * v[8]
+
+
+@njit(cache=True, inline="always")
+def _onto_square(u):
+    """u clamped to [-1, 1], snapped onto a side within round-off of it (so
+    that the active set sees the side)."""
+    if u >= 1.0 - 1e-14:
+        return 1.0
+    if u <= -1.0 + 1e-14:
+        return -1.0
+    return u
+
+
+@njit(cache=True, inline="always")
+def _is_free(u, g):
+    """Is a coordinate at u with gradient g free to move (not held by a side
+    the descent direction -g points out of)?"""
+    return not ((u == 1.0 and g < 0.0) or (u == -1.0 and g > 0.0))
+
+
+@njit(cache=True)
+def _descend(Fe, xn, bw, p, s, t):
+    """Projected Gauss-Newton from (s, t) to a local minimum of f on the
+    square.  Returns (s, t, f)."""
+    n = xn.shape[0]
+    lx = np.empty(n)
+    ly = np.empty(n)
+    v = np.empty(9)
+    m = np.empty(6)
+    mn = np.empty(6)
+    s = _onto_square(s)
+    t = _onto_square(t)
+    _distance_model(Fe, xn, bw, p, s, t, lx, ly, v, m)
+    for _ in range(PROJECTION_MAX_STEPS):
+        f, g1, g2, a11, a12, a22 = m[0], m[1], m[2], m[3], m[4], m[5]
+        if f == 0.0:
+            break
+        free1 = _is_free(s, g1)
+        free2 = _is_free(t, g2)
+        ds = 0.0
+        dt = 0.0
+        if free1 and free2:
+            det = a11 * a22 - a12 * a12
+            if det > 1e-12 * a11 * a22:
+                ds = -(a22 * g1 - a12 * g2) / det
+                dt = -(-a12 * g1 + a11 * g2) / det
+            else:   # a degenerate metric (collapsed edge): steepest descent
+                tr = a11 + a22
+                ds = -g1 / tr
+                dt = -g2 / tr
+        elif free1:
+            ds = -g1 / a11
+        elif free2:
+            dt = -g2 / a22
+        else:       # a corner both gradients push against: a minimum
+            break
+        lam = 1.0
+        taken = False
+        es = 0.0
+        et = 0.0
+        for _h in range(PROJECTION_MAX_HALVINGS):
+            sn = _onto_square(s + lam * ds)
+            tn = _onto_square(t + lam * dt)
+            es = sn - s
+            et = tn - t
+            if abs(es) + abs(et) < PROJECTION_STEP_TOL:
+                break   # converged (or no descent left)
+            pred = -(g1 * es + g2 * et
+                     + 0.5 * (a11 * es * es + 2.0 * a12 * es * et + a22 * et * et))
+            _distance_model(Fe, xn, bw, p, sn, tn, lx, ly, v, mn)
+            if pred > 0.0 and f - mn[0] >= PROJECTION_SUFFICIENT_DECREASE * pred:
+                taken = True
+                break
+            lam *= 0.5
+        if not taken:
+            break
+        s = s + es
+        t = t + et
+        for i in range(6):
+            m[i] = mn[i]
+    return s, t, m[0]
+
+
+@njit(cache=True)
+def _nodal_distances(Fe, p):
+    """Squared distance of every node of the element to p (n, n)."""
+    n = Fe.shape[0]
+    d = np.empty((n, n))
+    for k in range(n):
+        for l in range(n):
+            q = 0.0
+            for c in range(3):
+                r = Fe[k, l, c] - p[c]
+                q += r * r
+            d[k, l] = q
+    return d
+
+
+@njit(cache=True)
+def _second_start(d, k0, l0):
+    """The nodal local minimum (over the 8 neighbours) of least d other than
+    (k0, l0), or (-1, -1)."""
+    n = d.shape[0]
+    k1 = -1
+    l1 = -1
+    for k in range(n):
+        for l in range(n):
+            if (k == k0 and l == l0) or (k1 >= 0 and d[k, l] >= d[k1, l1]):
+                continue
+            low = True
+            for kk in range(max(k - 1, 0), min(k + 2, n)):
+                for ll in range(max(l - 1, 0), min(l + 2, n)):
+                    if d[kk, ll] < d[k, l]:
+                        low = False
+            if low:
+                k1 = k
+                l1 = l
+    return k1, l1
+
+
+@njit(cache=True)
+def _reach(Fe, k, l):
+    """Largest distance from node (k, l) to its 8 neighbours."""
+    n = Fe.shape[0]
+    reach = 0.0
+    for kk in range(max(k - 1, 0), min(k + 2, n)):
+        for ll in range(max(l - 1, 0), min(l + 2, n)):
+            q = 0.0
+            for c in range(3):
+                r = Fe[kk, ll, c] - Fe[k, l, c]
+                q += r * r
+            reach = max(reach, np.sqrt(q))
+    return reach
+
+
+@njit(cache=True)
+def closest_point(Fe, xn, bw, p):
+    """Closest point of an element to p: :func:`_descend` from the nearest
+    node and from the best other nodal local minimum of the distance (unless
+    that node, less its reach to its neighbours, is already farther than the
+    first minimum); the better end wins.  ``Fe`` (n, n, 9) holds (x, t_xi,
+    t_eta) at the element's nodes.  Returns (s, t, distance)."""
+    d = _nodal_distances(Fe, p)
+    i = np.argmin(d)
+    k0 = i // d.shape[1]
+    l0 = i % d.shape[1]
+    s, t, f = _descend(Fe, xn, bw, p, xn[k0], xn[l0])
+    k1, l1 = _second_start(d, k0, l0)
+    if k1 >= 0 and np.sqrt(d[k1, l1]) - _reach(Fe, k1, l1) < np.sqrt(2.0 * f):
+        s1, t1, f1 = _descend(Fe, xn, bw, p, xn[k1], xn[l1])
+        if f1 < f:
+            s, t, f = s1, t1, f1
+    return s, t, np.sqrt(2.0 * f)

@@ -1,0 +1,114 @@
+"""The closest point of a spectral element (solver/projection.py)."""
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+import capscale
+from capscale.dataset import data_dir
+from capscale.solver.geometry import build_mesh
+from capscale.solver.interpolation import packed_fields
+from capscale.solver.kernels import element_sizes
+from capscale.solver.projection import _interp_fields, closest_point, project_to_element
+from capscale.solver.quadrature import QuadratureRule
+from capscale.solver.stokes import plan_single_layer
+
+
+def _grid_and_polish(mesh, Fe, p, m=41):
+    """The reference: an m x m grid search polished by L-BFGS-B."""
+    lx, ly, v = np.empty(mesh.n), np.empty(mesh.n), np.empty(9)
+
+    def dist2(z):
+        s, t = np.clip(z, -1.0, 1.0)
+        _interp_fields(Fe, mesh.xi, mesh.bw, s, t, lx, ly, v)
+        return float(np.sum((v[:3] - p) ** 2))
+
+    g = np.linspace(-1.0, 1.0, m)
+    D = np.array([[dist2((a, b)) for b in g] for a in g])
+    k, l = np.unravel_index(D.argmin(), D.shape)
+    r = minimize(dist2, [g[k], g[l]], method="L-BFGS-B", bounds=[(-1, 1), (-1, 1)],
+                 options=dict(ftol=1e-15, gtol=1e-12))
+    return np.sqrt(min(r.fun, D.min()))
+
+
+def test_closest_point_on_a_flat_element_is_the_orthogonal_projection_or_the_nearest_side():
+    """On a plane element x(s, t) = (s, 2 t, 0): inside, the foot of the
+    perpendicular; beyond a side or a corner, the nearest point of the boundary."""
+    mesh = build_mesh(6)
+    s, t = np.meshgrid(mesh.xi, mesh.xi, indexing="ij")
+    X = np.stack([s, 2.0 * t, np.zeros_like(s)], axis=-1)
+    T1 = np.broadcast_to([1.0, 0.0, 0.0], X.shape)
+    T2 = np.broadcast_to([0.0, 2.0, 0.0], X.shape)
+    Fe = np.ascontiguousarray(np.concatenate([X, T1, T2], axis=-1))
+    for p, st, d in [((0.3, -0.5, 0.2), (0.3, -0.25), 0.2),
+                     ((1.5, 0.4, -0.1), (1.0, 0.2), np.hypot(0.5, 0.1)),
+                     ((-1.2, -2.6, 0.3), (-1.0, -1.0), np.sqrt(0.04 + 0.36 + 0.09))]:
+        s1, t1, d1 = closest_point(Fe, mesh.xi, mesh.bw, np.array(p))
+        assert (s1, t1) == pytest.approx(st, abs=1e-9) and d1 == pytest.approx(d, rel=1e-12)
+
+
+@pytest.fixture(scope="module")
+def pointed_end():
+    """The dataset's C = 5, Ca = 6 state: four tip rings of strongly curved,
+    stretched elements."""
+    return capscale.load(data_dir() / "states" / "skalak_C5" / "Ca_6.00000.npz")
+
+
+def test_closest_point_on_the_pointed_end_of_a_dataset_state(pointed_end):
+    """Pairs of the plan's near band at a pointed end, against a grid search
+    polished by L-BFGS-B: the active-set projection finds every closest point
+    to 1e-6 element diameters.  (The 0.2 clamped Gauss-Newton from the nearest
+    node misses about a third of them by more than 1e-3 h there.)"""
+    st = pointed_end
+    mesh, x = st.mesh, st.x
+    F = packed_fields(mesh, x)
+    h = element_sizes(F)
+    rng = np.random.default_rng(7)
+    misses, n = [], 0
+    while n < 150:
+        tgt, img, e = rng.integers(x.shape[0]), rng.integers(8), rng.integers(mesh.n_elements)
+        p = mesh.images[img] * x[tgt]
+        dn = np.linalg.norm(F[e, :, :, :3] - p, axis=-1)
+        if dn.min() >= 0.6 * h[e] or tgt in mesh.conn[e]:
+            continue
+        n += 1
+        d = closest_point(F[e], mesh.xi, mesh.bw, p)[2]
+        ref = _grid_and_polish(mesh, F[e], p)
+        if d > ref + 1e-6 * h[e]:
+            misses.append((tgt, img, e, (d - ref) / h[e]))
+    assert not misses, misses
+
+
+def test_the_rule_chooses_the_projection_and_records_it(pointed_end):
+    """QuadratureRule.projection reaches the plan: the active-set plan's
+    distances are the closest points (never farther than the other routine's),
+    and a non-default choice is what a state file records."""
+    st = pointed_end
+    rules = {name: QuadratureRule.from_dict({**(st.quadrature or {}), "projection": name})
+             for name in ("gauss-newton", "active-set")}
+    plans = {name: plan_single_layer(st.mesh, st.x, rule) for name, rule in rules.items()}
+    key = lambda r: (int(r[0]), int(r[1]), int(r[2]))  # noqa: E731
+    gn = {key(r): r[5] for r in plans["gauss-newton"].rows}
+    common = [(r[5], gn[key(r)]) for r in plans["active-set"].rows if key(r) in gn]
+    d_as, d_gn = np.array(common).T
+    assert np.all(d_as <= d_gn + 1e-12) and np.any(d_as < d_gn - 1e-6)
+    assert rules["active-set"].overrides()["projection"] == "active-set"
+    assert "projection" not in (QuadratureRule().overrides() or {})
+    with pytest.raises(ValueError, match="projection"):
+        QuadratureRule(projection="newton")
+
+
+def test_the_active_set_routine_is_never_farther_than_the_old_one():
+    """On a mildly pointed state (C = 1, Ca = 1) the active-set routine ends
+    no farther than the clamped Gauss-Newton on any (target, element) pair of
+    a sample, whatever the distance."""
+    st = capscale.load(data_dir() / "states" / "skalak_C1" / "Ca_1.00000.npz")
+    F = packed_fields(st.mesh, st.x)
+    mesh = st.mesh
+    for tgt in range(0, st.x.shape[0], 13):
+        p = st.x[tgt] * np.array([1.0, 1.0, -1.0])
+        for e in range(mesh.n_elements):
+            dn = np.linalg.norm(F[e, :, :, :3] - p, axis=-1)
+            k, l = np.unravel_index(dn.argmin(), dn.shape)
+            d0 = project_to_element(F[e], mesh.xi, mesh.bw, p, mesh.xi[k], mesh.xi[l])[2]
+            d1 = closest_point(F[e], mesh.xi, mesh.bw, p)[2]
+            assert d1 <= d0 + 1e-12, (tgt, e, d1, d0)
