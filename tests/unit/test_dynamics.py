@@ -3,6 +3,7 @@ relaxation of a spherical capsule (analysis/predictions.py)."""
 import numpy as np
 import pytest
 
+import capscale
 from capscale.analysis import predictions as P
 from capscale.solver.dynamics import VOLUME_RELAXATION, Kinematics, evolve
 from capscale.solver.geometry import build_mesh
@@ -68,3 +69,20 @@ def test_start_up_from_the_sphere_moves_with_the_flow():
     _, res, x = tr.frames[-1]
     _, vol = area_volume(build_mesh(res), x)
     assert vol == pytest.approx(4 * np.pi / 3, rel=1e-6)
+
+
+def test_a_steady_stop_is_measured_on_a_plan_made_at_the_shape():
+    """The plan is held while the shape moves by up to PLAN_RENEWAL_MOVE; a
+    steady stop renews it at the stopping shape first (stats["replans"]), so
+    the end is a steady state of the operator Newton uses there.  Measured
+    (C = 1, Ca = 0.5, order 4, steady_tol 1e-7): Newton to 1e-10 from the end
+    moves it by 9e-9 with the renewal, by 7e-8 without."""
+    from capscale.solver import dynamics
+
+    tr = evolve("skalak", 1.0, 0.5, t_end=60.0, resolution=4, n_out=120, steady_tol=1e-7,
+                rtol=1e-6)
+    assert tr.stats["status"].startswith("steady") and 1 <= tr.stats["replans"] \
+        <= dynamics.STEADY_REPLANS, tr.stats
+    end = tr.frame_state(-1)
+    again = capscale.solve("skalak", 1.0, 0.5, resolution=4, initial=end, tol=1e-10)
+    assert again.converged and np.abs(again.x - end.x).max() < 3e-8

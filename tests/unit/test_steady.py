@@ -159,3 +159,26 @@ def test_precond_extension_weighs_only_the_extension_diagonal(state_c1):
     for bad in (-0.1, 1.5, float("nan")):
         with pytest.raises(ValueError, match="precond_extension"):
             capscale.solve("skalak", 1.0, 0.6, resolution=8, initial=st, precond_extension=bad)
+
+
+def test_a_leaking_discretisation_is_refused_with_a_bound_that_a_tight_tol_keeps(state_c1):
+    """A state at rest but for a uniform normal velocity m n is converged only
+    while |m|/(G a) <= 100 max(tol, 1e-7): a leak of 5e-7 passes at tol = 1e-9
+    (a sound mesh leaks that much whatever tol asks), 2e-5 does not; at the
+    default tol = 1e-6 the bound is 1e-4."""
+    from capscale.solver import newton
+
+    st = state_c1
+    prob = Problem.make("skalak", 1.0, st.Ca, st.resolution)
+    nu = np.ones_like(st.x)
+    info = dict(u=np.zeros_like(st.x), nu=nu, vol=newton.V0)
+    for tol, leak, ok in [(1e-9, 5e-7, True), (1e-9, 2e-5, False),
+                          (1e-6, 2e-5, True), (1e-6, 2e-4, False)]:
+        n = newton.Newton(prob, st.x, newton.SolverOptions(tol=tol))
+        m = leak * n.scale
+        # u + m n = 0: the velocity is exactly the leak's
+        info["u"] = -m * nu
+        verdict = n.convergence(n.pack(st.x, m), info)[2]
+        assert (verdict == "converged") is ok, (tol, leak, verdict)
+        if not ok:
+            assert "too coarse" in verdict

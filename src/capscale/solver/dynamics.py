@@ -42,6 +42,14 @@ from .surface import area_volume, element_geometry, nodal_normals, volume_gradie
 # rate (units Gs/(mu a)): dV/dt = -VOLUME_RELAXATION (V - V0) exactly
 VOLUME_RELAXATION = 1.0
 METHODS = ("BDF", "Radau", "LSODA", "RK45", "RK23", "DOP853")
+# at a steady stop the quadrature plan must have been made at the shape itself
+# (within this move, units a): the plan is otherwise held while the shape moves
+# by up to PLAN_RENEWAL_MOVE, and the steady state of the discrete operator
+# moves with the plan (measured: neo-Hookean, Ca = 0.4, order 6: the evolved
+# end was 2.0e-4 off the Newton state in Lc on a stale plan).  A stop on an
+# older plan renews it and goes on integrating, at most STEADY_REPLANS times.
+STEADY_PLAN_MOVE = 1e-6
+STEADY_REPLANS = 4
 IMPLICIT = ("BDF", "Radau", "LSODA")
 
 
@@ -238,7 +246,8 @@ class _Run:
         self.law, self.C, self.Ca = law, C, Ca
         self.policy, self.quadrature = policy, quadrature
         self.method, self.rtol, self.atol, self.t_final = method, rtol, atol, t_final
-        self.stats = dict(nfev=0, njev=0, steps=0, refinements=0, status="t_end reached")
+        self.stats = dict(nfev=0, njev=0, steps=0, refinements=0, replans=0,
+                          status="t_end reached")
         self._use(mesh, x, 0.0)
 
     def _use(self, mesh, x, t):
@@ -273,6 +282,17 @@ class _Run:
         strips = max(self.policy.strips_for(rim_curvature(self.mesh, x)), r.rim)
         return None if (need, strips) == (r.layers, r.rim) else self.policy.resolution(need, strips)
 
+    def renew_plan(self, x) -> bool:
+        """Renew the plan at the shape x when it was made farther than
+        STEADY_PLAN_MOVE from it (at most STEADY_REPLANS times); True if renewed."""
+        kin = self.kin
+        if (kin.freeze_plan or kin.plan_x is None or self.stats["replans"] >= STEADY_REPLANS
+                or np.abs(x - kin.plan_x).max() <= STEADY_PLAN_MOVE):
+            return False
+        kin.plan, kin.plan_x = kin.prob.plan(x), x.copy()
+        self.stats["replans"] += 1
+        return True
+
     def step(self) -> bool:
         """One integrator step; False (with the reason in stats) when it failed."""
         if self.ode.status != "running":
@@ -304,7 +324,8 @@ def evolve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, t_end: float = 
     ``t_end`` is in units 1/G when Ca > 0 (start-up) and mu a/Gs when Ca = 0
     (relaxation).  ``n_out`` equally spaced outputs (plus t = 0) are measured
     and kept; ``steady_tol`` stops at the first output with max|dx/dt| <=
-    steady_tol G a (Gs a/mu when Ca = 0).  ``resolution``: a fixed mesh, or a
+    steady_tol G a (Gs a/mu when Ca = 0) on a quadrature plan made at that
+    shape (``stats["replans"]`` counts the renewals this took).  ``resolution``: a fixed mesh, or a
     tip policy ('auto', the default; from a state, its own mesh), which
     refines the mesh at outputs when the tip sharpens.  ``rtol``/``atol`` are
     those of scipy.integrate (atol default rtol/100, in units a)."""
@@ -350,6 +371,9 @@ def evolve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, t_end: float = 
                 if bar is not None:
                     bar.update(float((outs[k] - outs[k - 1]) * (Ca if Ca > 0 else 1.0)))
                 k += 1
+                if (steady_tol is not None and rows[-1]["residual"] <= steady_tol
+                        and run.renew_plan(x)):      # measured again on a plan made at x
+                    rows[-1] = _measure_frame(run.kin, x, outs[k - 1], Ca)
                 if steady_tol is not None and rows[-1]["residual"] <= steady_tol:
                     run.stats["status"] = (f"steady: max|dx/dt| <= {steady_tol:g} at "
                                            f"t = {outs[k - 1]:.4g} mu a/Gs")
