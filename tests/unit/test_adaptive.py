@@ -99,6 +99,16 @@ def test_rim_strips_are_the_fewest_that_resolve_the_rim_curvature():
     assert TipPolicy(q_rim=40, aniso_rim=0.0).quadrature(0, None, 2) == {"q": 40}
     with pytest.raises(ValueError, match="aniso_rim"):
         TipPolicy(aniso_rim=0.5)
+    # the layered rule and the projection: off by default (the dataset's numerics)
+    nxt = TipPolicy.parse("auto:10,aniso_layered=2,near_layered=1,projection=active-set")
+    assert nxt.quadrature(1) == {"projection": "active-set"}
+    assert nxt.quadrature(2) == {"q": 25, "aniso": 2.0, "near": 1.0, "projection": "active-set"}
+    assert nxt.quadrature(0, None, 2) == {"q": 25, "aniso": 4.0, "near": 1.0,
+                                           "projection": "active-set"}
+    assert TipPolicy().quadrature(2) == {"q": 25} and TipPolicy().quadrature(1) is None
+    for bad in ("aniso_layered=0.5", "near_layered=3", "projection=newton"):
+        with pytest.raises(ValueError, match="tip policy"):
+            TipPolicy.parse("auto:10," + bad)
     assert p.admits(p.resolution(1, 2)) and not p.admits(Resolution.parse(
         "10,1,4,1,1,0.2,4,0.25")) and not fixed.admits(p.resolution(1, 1))
     # the measured rim curvature is the x = 0 section's at the front point

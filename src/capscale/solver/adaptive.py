@@ -32,6 +32,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .geometry import OctantMesh, Resolution
+from .quadrature import PROJECTIONS
 
 # the discretisation of solve(), the CLI and sweeps unless told otherwise (since 0.2.0)
 DEFAULT_RESOLUTION = "auto"
@@ -47,7 +48,16 @@ class TipPolicy:
     ``rim_resolve`` > 0 the most that the rim rule may choose, the fewest r
     with rim_ratio^r |C_yz| <= rim_resolve.  Two or more strips get the polar
     order ``q_rim`` (their thin elements need it: measured in
-    data/mesh_options.parquet)."""
+    data/mesh_options.parquet).
+
+    ``aniso_layered`` and ``near_layered`` (0: the rule's own) set the polar
+    rule's anisotropic pieces and the near band on two or more rings, and
+    ``projection`` the closest-point routine of every mesh's plan
+    (solver/quadrature.py).  Their defaults are the numerics of the dataset;
+    measured on the long ends (studies/quadrature_study.py): with
+    ``aniso_layered=2``, ``near_layered=1`` and the active-set projection the
+    largest nodal single-layer error at C = 1, Ca = 6 falls from 6.5e-4 to
+    about 1e-5 G a."""
 
     order: int = 10
     tip: float = 4.0
@@ -60,6 +70,9 @@ class TipPolicy:
     rim_resolve: float = 0.0
     q_rim: int = 25
     aniso_rim: float = 4.0
+    aniso_layered: float = 0.0
+    near_layered: float = 0.0
+    projection: str = "gauss-newton"
 
     def __post_init__(self):
         # validates the fields
@@ -76,6 +89,17 @@ class TipPolicy:
                                                  or 1.0 < self.aniso_rim <= 10.0)):
             raise ValueError(f"tip policy aniso_rim must be 0 (off) or in (1, 10], got "
                              f"{self.aniso_rim!r}")
+        if not (np.isfinite(self.aniso_layered) and (self.aniso_layered == 0.0
+                                                     or 1.0 < self.aniso_layered <= 10.0)):
+            raise ValueError(f"tip policy aniso_layered must be 0 (off) or in (1, 10], got "
+                             f"{self.aniso_layered!r}")
+        if not (np.isfinite(self.near_layered) and (self.near_layered == 0.0
+                                                    or 0.2 <= self.near_layered <= 2.0)):
+            raise ValueError(f"tip policy near_layered must be 0 (the rule's own) or in "
+                             f"[0.2, 2] element diameters, got {self.near_layered!r}")
+        if self.projection not in PROJECTIONS:
+            raise ValueError(f"tip policy projection must be one of {PROJECTIONS}, got "
+                             f"{self.projection!r}")
         if not (np.isfinite(self.rim_resolve) and 0.0 <= self.rim_resolve <= 1e3):
             raise ValueError(f"tip policy rim_resolve must be in [0, 1000], got "
                              f"{self.rim_resolve!r}")
@@ -127,6 +151,12 @@ class TipPolicy:
                 rule["aniso"] = float(self.aniso_rim)
         elif layers >= 2:
             rule = dict(q=self.q_layered)
+            if self.aniso_layered:
+                rule["aniso"] = float(self.aniso_layered)
+        if (layers >= 2 or strips >= 2) and self.near_layered:
+            rule["near"] = float(self.near_layered)
+        if self.projection != PROJECTIONS[0]:
+            rule["projection"] = self.projection
         rule.update(user or {})
         return rule or None
 
@@ -142,7 +172,8 @@ class TipPolicy:
         return dict(order=self.order, tip=self.tip, ratio=self.ratio, resolve=self.resolve,
                     max_layers=self.max_layers, q_layered=self.q_layered, rim=self.rim,
                     rim_ratio=self.rim_ratio, rim_resolve=self.rim_resolve, q_rim=self.q_rim,
-                    aniso_rim=self.aniso_rim)
+                    aniso_rim=self.aniso_rim, aniso_layered=self.aniso_layered,
+                    near_layered=self.near_layered, projection=self.projection)
 
     @classmethod
     def parse(cls, value) -> "TipPolicy":
@@ -184,7 +215,10 @@ class TipPolicy:
 
 
 def _parse_field(kind, text: str):
-    """An int field from an integer literal only, a float field from any number."""
+    """An int field from an integer literal only, a float field from any
+    number, a str field from its text."""
+    if kind is str:
+        return text
     if kind is int:
         v = float(text)
         if v != int(v):
