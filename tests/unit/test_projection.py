@@ -46,6 +46,23 @@ def test_closest_point_on_a_flat_element_is_the_orthogonal_projection_or_the_nea
         assert (s1, t1) == pytest.approx(st, abs=1e-9) and d1 == pytest.approx(d, rel=1e-12)
 
 
+def test_closest_point_on_a_skewed_element_where_the_newton_step_leaves_the_square():
+    """A sheared, bent element x(s, t) = (s + 0.9 t, t, 0.3 s^2): the metric
+    couples s and t, so from a side the full Gauss-Newton step can point out
+    of the square although the gradient points in; every closest point of
+    200 random targets around it is found (grid search and polish as reference)."""
+    mesh = build_mesh(6)
+    s, t = np.meshgrid(mesh.xi, mesh.xi, indexing="ij")
+    X = np.stack([s + 0.9 * t, t, 0.3 * s ** 2], axis=-1)
+    T1 = np.stack([np.ones_like(s), np.zeros_like(s), 0.6 * s], axis=-1)
+    T2 = np.stack([0.9 * np.ones_like(s), np.ones_like(s), np.zeros_like(s)], axis=-1)
+    Fe = np.ascontiguousarray(np.concatenate([X, T1, T2], axis=-1))
+    rng = np.random.default_rng(3)
+    for p in rng.uniform([-2.5, -1.6, -0.6], [2.5, 1.6, 0.9], size=(200, 3)):
+        d = closest_point(Fe, mesh.xi, mesh.bw, p)[2]
+        assert d <= _grid_and_polish(mesh, Fe, p) + 1e-9, p
+
+
 @pytest.fixture(scope="module")
 def pointed_end():
     """The dataset's C = 5, Ca = 6 state: four tip rings of strongly curved,

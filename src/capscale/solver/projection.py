@@ -123,10 +123,53 @@ def _is_free(u, g):
     return not ((u == 1.0 and g < 0.0) or (u == -1.0 and g > 0.0))
 
 
+@njit(cache=True, inline="always")
+def _gauss_newton_step(g1, g2, a11, a12, a22, free1, free2):
+    """The Gauss-Newton step on the free coordinates (0 on the held ones)."""
+    ds = 0.0
+    dt = 0.0
+    if free1 and free2:
+        det = a11 * a22 - a12 * a12
+        if det > 1e-12 * a11 * a22:
+            ds = -(a22 * g1 - a12 * g2) / det
+            dt = -(-a12 * g1 + a11 * g2) / det
+        elif a11 + a22 > 0.0:   # a degenerate metric (collapsed edge): steepest descent
+            ds = -g1 / (a11 + a22)
+            dt = -g2 / (a11 + a22)
+    elif free1 and a11 > 0.0:
+        ds = -g1 / a11
+    elif free2 and a22 > 0.0:
+        dt = -g2 / a22
+    return ds, dt
+
+
+@njit(cache=True)
+def _line_search(Fe, xn, bw, p, s, t, ds, dt, m, mn, lx, ly, v):
+    """Backtracking along the projected step: the first (s, t) increment that
+    gains PROJECTION_SUFFICIENT_DECREASE of the model's predicted decrease
+    (its model in mn), or (0, 0) when none does above PROJECTION_STEP_TOL."""
+    f, g1, g2, a11, a12, a22 = m[0], m[1], m[2], m[3], m[4], m[5]
+    lam = 1.0
+    for _h in range(PROJECTION_MAX_HALVINGS):
+        es = _onto_square(s + lam * ds) - s
+        et = _onto_square(t + lam * dt) - t
+        if abs(es) + abs(et) < PROJECTION_STEP_TOL:
+            break   # converged (or no descent left)
+        pred = -(g1 * es + g2 * et + 0.5 * (a11 * es * es + 2.0 * a12 * es * et + a22 * et * et))
+        _distance_model(Fe, xn, bw, p, s + es, t + et, lx, ly, v, mn)
+        if pred > 0.0 and f - mn[0] >= PROJECTION_SUFFICIENT_DECREASE * pred:
+            return es, et
+        lam *= 0.5
+    return 0.0, 0.0
+
+
 @njit(cache=True)
 def _descend(Fe, xn, bw, p, s, t):
     """Projected Gauss-Newton from (s, t) to a local minimum of f on the
-    square.  Returns (s, t, f)."""
+    square.  A coordinate on a side is held while the gradient pushes out of
+    it; when the full step's projection gains nothing although both are free
+    (the coupled step leaves the square), the side's coordinate is held for
+    that step.  Returns (s, t, f)."""
     n = xn.shape[0]
     lx = np.empty(n)
     ly = np.empty(n)
@@ -137,48 +180,18 @@ def _descend(Fe, xn, bw, p, s, t):
     t = _onto_square(t)
     _distance_model(Fe, xn, bw, p, s, t, lx, ly, v, m)
     for _ in range(PROJECTION_MAX_STEPS):
-        f, g1, g2, a11, a12, a22 = m[0], m[1], m[2], m[3], m[4], m[5]
-        if f == 0.0:
+        if m[0] == 0.0:
             break
-        free1 = _is_free(s, g1)
-        free2 = _is_free(t, g2)
-        ds = 0.0
-        dt = 0.0
-        if free1 and free2:
-            det = a11 * a22 - a12 * a12
-            if det > 1e-12 * a11 * a22:
-                ds = -(a22 * g1 - a12 * g2) / det
-                dt = -(-a12 * g1 + a11 * g2) / det
-            else:   # a degenerate metric (collapsed edge): steepest descent
-                tr = a11 + a22
-                ds = -g1 / tr
-                dt = -g2 / tr
-        elif free1:
-            ds = -g1 / a11
-        elif free2:
-            dt = -g2 / a22
-        else:       # a corner both gradients push against: a minimum
-            break
-        lam = 1.0
-        taken = False
-        es = 0.0
-        et = 0.0
-        for _h in range(PROJECTION_MAX_HALVINGS):
-            sn = _onto_square(s + lam * ds)
-            tn = _onto_square(t + lam * dt)
-            es = sn - s
-            et = tn - t
-            if abs(es) + abs(et) < PROJECTION_STEP_TOL:
-                break   # converged (or no descent left)
-            pred = -(g1 * es + g2 * et
-                     + 0.5 * (a11 * es * es + 2.0 * a12 * es * et + a22 * et * et))
-            _distance_model(Fe, xn, bw, p, sn, tn, lx, ly, v, mn)
-            if pred > 0.0 and f - mn[0] >= PROJECTION_SUFFICIENT_DECREASE * pred:
-                taken = True
-                break
-            lam *= 0.5
-        if not taken:
-            break
+        free1 = _is_free(s, m[1])
+        free2 = _is_free(t, m[2])
+        ds, dt = _gauss_newton_step(m[1], m[2], m[3], m[4], m[5], free1, free2)
+        es, et = _line_search(Fe, xn, bw, p, s, t, ds, dt, m, mn, lx, ly, v)
+        if es == 0.0 and et == 0.0 and free1 and free2 and (abs(s) == 1.0 or abs(t) == 1.0):
+            ds, dt = _gauss_newton_step(m[1], m[2], m[3], m[4], m[5], abs(s) != 1.0,
+                                        abs(t) != 1.0)
+            es, et = _line_search(Fe, xn, bw, p, s, t, ds, dt, m, mn, lx, ly, v)
+        if es == 0.0 and et == 0.0:
+            break   # a local minimum on the square (or no metric to step with)
         s = s + es
         t = t + et
         for i in range(6):
