@@ -4,7 +4,7 @@ VENV    ?= .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
-.PHONY: install demo test test-slow lint bench bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-orders convergence-tip reach-table branch-ends mesh-options quadrature stability whole-surface figures book clean
+.PHONY: install demo test test-slow lint bench bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-hard convergence-orders convergence-tip reach-table branch-ends mesh-options quadrature stability whole-surface figures book clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -76,6 +76,7 @@ data: $(STAMP)
 	$(BIN)/capscale sweep data/small_deformation.toml --out data/small --progress
 	$(MAKE) table
 	test -f data/convergence.parquet || $(MAKE) convergence
+	$(MAKE) convergence-hard
 	test -f data/convergence_orders.parquet || $(MAKE) convergence-orders
 	test -f data/quadrature.json || $(MAKE) quadrature
 	test -f data/branch_ends.parquet || $(MAKE) branch-ends
@@ -90,6 +91,19 @@ CONV_BRANCHES := skalak_C0.1 skalak_C0.5 skalak_C1 skalak_C5 neo-hookean skalak_
 convergence: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python studies/convergence_dataset.py --branches $(CONV_BRANCHES) \
 	    --fine auto:12,0.5,30 --jobs 2 --parquet data/convergence.parquet
+
+## convergence-hard: six states of each hard branch (C = 30 ... 1000, the first and the last
+## among them) re-solved two orders higher (auto:12; auto:14 for C = 1000, which is on order
+## 12), with tip elements of half the size and polar order 30, on the branches' own projection
+## and preconditioner (studies/convergence_dataset.py; resumable)
+HARD_SETTINGS := --options precond_extension=0 slow_newton=0.5 --label fine --sample 6 \
+	--jobs 2 --parquet data/convergence_hard.parquet
+convergence-hard: $(STAMP)
+	NUMBA_NUM_THREADS=1 $(BIN)/python studies/convergence_dataset.py \
+	    --branches skalak_C30 skalak_C100 skalak_C300 \
+	    --fine auto:12,0.5,30,projection=active-set $(HARD_SETTINGS)
+	NUMBA_NUM_THREADS=1 $(BIN)/python studies/convergence_dataset.py --branches skalak_C1000 \
+	    --fine auto:14,0.5,30,projection=active-set $(HARD_SETTINGS)
 
 ## convergence-orders: the order of convergence on the tip policy: Skalak C = 1 at Ca 0.5, 1, 2
 ## at orders 8, 10 (the default), 12 and 14 (same ring rule), each from the previous order's state,

@@ -9,8 +9,18 @@ measured.
 
 One row per (state, resolution): the dataset's state as it is (resolution
 label "dataset", capscale.analysis.convergence.COARSE; its concrete mesh in
-order/layers/ring_ratio) and the fine one (resolution label = --fine), with
-seconds, Newton and GMRES counts of the fine solve.  The states are
+order/layers/ring_ratio) and the fine one (resolution label --label, default
+--fine; the policy it was solved with in the ``policy`` column), with
+seconds, Newton and GMRES counts of the fine solve.  ``--options`` passes
+solver options to the fine solves (e.g. precond_extension=0 for the hard
+branches: it changes the Newton path, not the state); ``--sample N`` takes N
+states of each branch, evenly spaced in the branch's order and including its
+first and last.
+
+The hard branches (C = 30 ... 1000, data/convergence_hard.parquet) are
+refined from their own policy: order +2 (auto:12 for order 10, auto:14 for
+C = 1000's order 12), tip elements of half the size, polar order 30
+(``make convergence-hard``).  The states are
 independent tasks, run by --jobs processes, the most expensive (highest Ca)
 first; each state's rows are merged into the table as it finishes, so an
 interrupted run keeps its rows, and a rerun skips the states already in it.
@@ -25,15 +35,37 @@ from pathlib import Path
 from convergence_study import resolve_row, write   # studies/ is on the path as a script
 
 
-def one_state(path: str, fine: str) -> list[dict]:
-    """The measurement rows of a dataset state and of its re-solve at ``fine``."""
+def one_state(path: str, fine: str, label: str | None = None,
+              options: dict | None = None) -> list[dict]:
+    """The measurement rows of a dataset state and of its re-solve at ``fine``
+    (labelled ``label``, default ``fine``; solver ``options``)."""
     import capscale
     from capscale.analysis.convergence import COARSE
     from capscale.analysis.measure import measure
 
     st = capscale.load(path)
+    row = resolve_row(st, fine, **(options or {}))
+    row.update(resolution=label or fine, policy=fine)
     return [dict(measure(st).to_row(), resolution=COARSE, seconds=st.wall_time,
-                 newton=st.iterations, gmres=st.linear_iterations), resolve_row(st, fine)]
+                 newton=st.iterations, gmres=st.linear_iterations), row]
+
+
+def evenly(items: list, n: int | None) -> list:
+    """``n`` of the items, evenly spaced, the first and the last among them
+    (all of them when n is None or not smaller)."""
+    if n is None or n >= len(items):
+        return list(items)
+    if n < 2:
+        raise ValueError("--sample takes at least 2 states per branch")
+    idx = sorted({round(i * (len(items) - 1) / (n - 1)) for i in range(n)})
+    return [items[i] for i in idx]
+
+
+def _option(text: str) -> tuple[str, float]:
+    k, _, v = text.partition("=")
+    if not v:
+        raise argparse.ArgumentTypeError(f"--options takes key=value, got {text!r}")
+    return k, float(v)
 
 
 def main():
@@ -44,7 +76,15 @@ def main():
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--parquet", required=True)
     ap.add_argument("--Ca-max", type=float, default=None, help="only states up to this Ca")
+    ap.add_argument("--label", default=None, help="resolution label of the fine rows "
+                    "(default: --fine)")
+    ap.add_argument("--options", nargs="*", type=_option, default=[],
+                    help="solver options of the fine solves, key=value")
+    ap.add_argument("--sample", type=int, default=None,
+                    help="only this many states per branch (first and last included)")
     a = ap.parse_args()
+    label = a.label or a.fine
+    options = dict(a.options)
     # one thread per worker, set before numba is first imported (the workers fork from here)
     os.environ.update(NUMBA_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
     import pandas as pd
@@ -58,23 +98,24 @@ def main():
     if Path(a.parquet).is_file():
         old = pd.read_parquet(a.parquet)
         done = {(r.law, round(r.C, 10), round(r.Ca, 10))
-                for r in old[old.resolution == a.fine].itertuples()}
+                for r in old[old.resolution == label].itertuples()}
     tasks = []
     for b in a.branches:
-        for f in sorted((root / b).glob("Ca_*.npz")):
-            st = capscale.load(f)
-            if a.Ca_max is not None and st.Ca > a.Ca_max + 1e-12:
-                continue
+        states = sorted(((capscale.load(f), f) for f in (root / b).glob("Ca_*.npz")),
+                        key=lambda sf: sf[0].Ca)
+        if a.Ca_max is not None:
+            states = [(st, f) for st, f in states if st.Ca <= a.Ca_max + 1e-12]
+        for st, f in evenly(states, a.sample):
             if (st.law, round(st.C, 10), round(st.Ca, 10)) not in done:
                 tasks.append((st.Ca, str(f)))
     tasks.sort(reverse=True)   # the sharpest tips (the longest solves) first
     with ProcessPoolExecutor(max_workers=a.jobs) as pool:
-        futs = {pool.submit(one_state, p, a.fine): p for _, p in tasks}
+        futs = {pool.submit(one_state, p, a.fine, label, options): p for _, p in tasks}
         for fut in tqdm(as_completed(futs), total=len(futs), unit="state"):
             new = fut.result()
             write(new, a.parquet, append=True)   # an interrupted run keeps its rows
             r = new[-1]
-            tqdm.write(f"{Path(futs[fut]).parent.name} Ca={r['Ca']:g} {a.fine}: "
+            tqdm.write(f"{Path(futs[fut]).parent.name} Ca={r['Ca']:g} {label}: "
                        f"{r['seconds']:.0f} s, newton {r['newton']}"
                        + ("" if r.get("converged", True) else f" FAILED ({r['reason']})"))
     print(f"{len(tasks)} states -> {a.parquet}")

@@ -84,13 +84,13 @@ def main():
         print(f"{len(rows)} rows -> {a.parquet}")
 
 
-def resolve_row(st, resolution, mesh_size: bool = False) -> dict:
+def resolve_row(st, resolution, mesh_size: bool = False, **options) -> dict:
     """The measurement row of the state ``st`` re-solved from itself on
-    ``resolution`` (labelled with it), with the seconds and the Newton/GMRES
-    counts of that solve (and the mesh's elements and nodes with
-    ``mesh_size``); the failed row when the solve fails."""
+    ``resolution`` (labelled with it; solver ``options``), with the seconds
+    and the Newton/GMRES counts of that solve (and the mesh's elements and
+    nodes with ``mesh_size``); the failed row when the solve fails."""
     t = time.perf_counter()
-    f = capscale.solve(st.law, st.C, st.Ca, resolution=resolution, initial=st)
+    f = capscale.solve(st.law, st.C, st.Ca, resolution=resolution, initial=st, **options)
     sec = time.perf_counter() - t
     if not f.converged:
         return failed_row(f, resolution, sec)
