@@ -6,6 +6,7 @@ chapters:
   - file: results
   - file: softer
   - file: scaling
+  - file: hardness
   - file: identify
   - file: limits
   - file: reproduce

@@ -118,3 +118,39 @@ def test_a_fine_row_is_the_solvers(table):
     assert m.layers == fine.layers and m.order == fine.order
     for k in ("Lc", "Sc", "Wc", "area_ratio", "tau_max"):
         assert abs(getattr(m, k) / fine[k] - 1) < 1e-7, k
+
+
+# --- the hard branches (issue 14): data/convergence_hard.parquet, `make convergence-hard`:
+# six states of each branch re-solved two orders higher (auto:12; auto:14 for C = 1000),
+# tip elements half as large, polar order 30, on the branches' own projection
+HARD = (30.0, 100.0, 300.0, 1000.0)
+HARD_BOUNDS = [(SMOOTH, 4.3e-6), (CURVATURES, 4.6e-3), (TENSIONS, 1.4e-6)]   # README, hard capsules
+
+
+@pytest.fixture(scope="module")
+def hard_table():
+    return pd.read_parquet(data_dir() / "convergence_hard.parquet")
+
+
+@pytest.mark.parametrize("columns,bound", HARD_BOUNDS, ids=["lengths", "curvatures", "tensions"])
+def test_the_hard_branches_meet_the_quoted_bounds(hard_table, columns, bound):
+    d = resolution_changes(hard_table, SMOOTH + CURVATURES + TENSIONS, fine="fine", strict=True)
+    rel = d[[f"{k}_rel" for k in columns]]
+    worst = rel.max().max()
+    assert worst <= bound, f"largest relative change {worst:.2e} > quoted {bound:g}"
+
+
+def test_the_hard_table_samples_each_branch_from_its_first_to_its_last_state(hard_table):
+    """Six or more states of each hard branch, its first and last among them, each
+    refined in order (two orders up) and not coarsened in tip rings."""
+    ds = load_table()
+    coarse = hard_table[hard_table.resolution == COARSE]
+    for C in HARD:
+        b = ds[(ds.law == "skalak") & np.isclose(ds.C, C)]
+        have = np.sort(coarse[np.isclose(coarse.C, C)].Ca.to_numpy())
+        assert len(have) >= 6 and np.isclose(have[0], b.Ca.min()) and np.isclose(
+            have[-1], b.Ca.max()), (C, have)
+    fine = hard_table[hard_table.resolution == "fine"].set_index(["C", "Ca"]).sort_index()
+    crs = coarse.set_index(["C", "Ca"]).loc[fine.index]
+    assert (fine.order == crs.order + 2).all() and (fine.layers >= crs.layers).all()
+    assert fine.converged.all() and (fine.residual <= 1e-6).all()

@@ -21,9 +21,9 @@ def model():
 
 
 def synthetic_csv(path, ca_min=0.5, ca_max=10.0, noise=0.01, seed=7, units=True,
-                  table="synthetic.parquet"):
+                  table="synthetic.parquet", C=2.5):
     syn = pd.read_parquet(data_dir() / table).sort_values("Ca")
-    syn = select_branch(syn, "skalak", 2.5)
+    syn = select_branch(syn, "skalak", C)
     syn = syn[(syn.Ca >= ca_min) & (syn.Ca <= ca_max)]
     rng = np.random.default_rng(seed)
     L = syn.Lc.to_numpy() * (1 + noise * rng.standard_normal(len(syn)))
@@ -113,3 +113,44 @@ def test_cli_identify(tmp_path):
                         str(tmp_path / "bad.csv"), "--mu", "1", "--a", "1e-3"],
                        capture_output=True, text=True)
     assert p.returncode == 2 and "Traceback" not in p.stderr and "missing column" in p.stderr
+
+
+HARD_C = 300.0   # data/synthetic.toml: five Ca off the C = 300 branch's grid
+
+
+@pytest.mark.parametrize("noise", [0.01, 0.001])
+def test_a_hard_experiment_gives_its_area_modulus_from_the_other_branches(tmp_path, noise):
+    """The synthetic C = 300 experiment against models built without the
+    C = 300 branch (the hard panel interpolates C = 10 ... 1000 in Ca/K): the
+    area modulus Ga = Gs(1 + 2C) is recovered within its 95 % interval, to
+    better than +-25 %; C itself only loosely (measured: 139, interval 45-429
+    at 1 % noise; 165, 48-564 at 0.1 %), and never with an interval that
+    misses it."""
+    from capscale.analysis.identify import identify_best
+
+    T = load_table()
+    models = ShapeModel.panels(T[~((T.law == "skalak") & np.isclose(T.C, HARD_C))])
+    syn = synthetic_csv(tmp_path / "h.csv", ca_min=0.0, ca_max=100.0, noise=noise, C=HARD_C)
+    assert len(syn) == 5
+    res = identify_best(read_experiment(tmp_path / "h.csv", mu=MU, a=A), models)
+    assert res.model == "C >= 10, in Ca/K", res.message
+    Ga = GS * (1 + 2 * HARD_C)
+    assert res.Ga_ci95[0] <= Ga <= res.Ga_ci95[1], res.summary()
+    assert 0.75 * Ga < res.Ga_ci95[0] and res.Ga_ci95[1] < 1.25 * Ga, res.Ga_ci95
+    if res.identifiable:
+        assert res.C_ci95[0] <= HARD_C <= res.C_ci95[1], res.summary()
+    else:
+        assert "Ga = Gs(1 + 2C)" in res.message
+
+
+def test_cli_says_when_only_the_area_modulus_of_a_hard_capsule_is_determined(tmp_path):
+    """With the whole dataset (the C = 300 branch included) the same experiment
+    does not separate C from Gs (its interval of C leaves the model's range):
+    exit code 3, and the message gives the interval of Ga, which holds the truth."""
+    synthetic_csv(tmp_path / "h.csv", ca_min=0.0, ca_max=100.0, noise=0.01, C=HARD_C)
+    p = subprocess.run([sys.executable, "-m", "capscale.cli", "identify", str(tmp_path / "h.csv"),
+                        "--mu", "1.0", "--a", "1e-3"], capture_output=True, text=True)
+    assert p.returncode == 3, (p.stdout, p.stderr)
+    assert "do not separate C from Gs" in p.stdout and "Ga = Gs(1 + 2C)" in p.stdout
+    lo, hi = (float(v) for v in p.stdout.split("95 % within ")[1].split(" N/m")[0].split(" .. "))
+    assert lo <= GS * (1 + 2 * HARD_C) <= hi
