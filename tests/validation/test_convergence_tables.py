@@ -124,7 +124,13 @@ def test_a_fine_row_is_the_solvers(table):
 # six states of each branch re-solved two orders higher (auto:12; auto:14 for C = 1000),
 # tip elements half as large, polar order 30, on the branches' own projection
 HARD = (30.0, 100.0, 300.0, 1000.0)
-HARD_BOUNDS = [(SMOOTH, 4.3e-6), (CURVATURES, 4.6e-3), (TENSIONS, 1.4e-6)]   # README, hard capsules
+# (hardnesses, Ca range, columns, bound) as README quotes them ("Hard capsules")
+HARD_BOUNDS = [
+    ((30.0,), ALL, SMOOTH, 5.0e-5), ((30.0,), (0, 6.0), SMOOTH, 1e-5),
+    ((30.0,), ALL, CURVATURES, 6.8e-3), ((30.0,), ALL, TENSIONS, 9.5e-5),
+    (HARD[1:], ALL, SMOOTH, 4.1e-8), (HARD[1:], ALL, CURVATURES, 4.5e-3),
+    (HARD[1:], ALL, TENSIONS, 5.3e-7),
+]
 
 
 @pytest.fixture(scope="module")
@@ -132,11 +138,15 @@ def hard_table():
     return pd.read_parquet(data_dir() / "convergence_hard.parquet")
 
 
-@pytest.mark.parametrize("columns,bound", HARD_BOUNDS, ids=["lengths", "curvatures", "tensions"])
-def test_the_hard_branches_meet_the_quoted_bounds(hard_table, columns, bound):
+@pytest.mark.parametrize("hardness,ca_range,columns,bound", HARD_BOUNDS,
+                         ids=[f"C{b[0][0]:g}-Ca{b[1][1]:g}-{b[2][0]}..-{b[3]:g}"
+                              for b in HARD_BOUNDS])
+def test_the_hard_branches_meet_the_quoted_bounds(hard_table, hardness, ca_range, columns,
+                                                  bound):
     d = resolution_changes(hard_table, SMOOTH + CURVATURES + TENSIONS, fine="fine", strict=True)
-    rel = d[[f"{k}_rel" for k in columns]]
-    worst = rel.max().max()
+    d = pd.concat([select(d, "skalak", C, ca_range) for C in hardness])
+    assert len(d) >= 6 * len(hardness) - 1
+    worst = d[[f"{k}_rel" for k in columns]].max().max()
     assert worst <= bound, f"largest relative change {worst:.2e} > quoted {bound:g}"
 
 
