@@ -35,6 +35,7 @@ import capscale
 from capscale.solver.interpolation import packed_fields
 from capscale.solver.kernels import element_sizes
 from capscale.solver.projection import _interp_fields, closest_point, project_to_element
+from capscale.solver.problem import Problem
 from capscale.solver.quadrature import PROJECTIONS, QuadratureRule
 from capscale.solver.stokes import plan_single_layer
 
@@ -122,8 +123,7 @@ def main(argv=None):
             print(f"  plan with {name:13s}: {dt:.2f} s, {plan.n_special} special pairs "
                   f"(singular, polar, upsampled: {tiers[0]}, {tiers[1]}, {tiers[2]})")
         if args.velocity:
-            prob = capscale.solver.steady.Problem.make(st.law, st.C, st.Ca, st.resolution,
-                                                       st.quadrature)
+            prob = Problem.make(st.law, st.C, st.Ca, st.resolution, st.quadrature)
             rules = {name: {**own, "projection": name} for name in PROJECTIONS}
             rules["reference, gauss-newton"] = {**REFERENCE, "projection": "gauss-newton"}
             err = shape_velocity_errors(prob, st.x, rules,

@@ -85,14 +85,10 @@ class TipPolicy:
             raise ValueError(f"tip policy q_layered must be in [2, 80], got {self.q_layered!r}")
         if not (isinstance(self.q_rim, (int, np.integer)) and 2 <= self.q_rim <= 80):
             raise ValueError(f"tip policy q_rim must be in [2, 80], got {self.q_rim!r}")
-        if not (np.isfinite(self.aniso_rim) and (self.aniso_rim == 0.0
-                                                 or 1.0 < self.aniso_rim <= 10.0)):
-            raise ValueError(f"tip policy aniso_rim must be 0 (off) or in (1, 10], got "
-                             f"{self.aniso_rim!r}")
-        if not (np.isfinite(self.aniso_layered) and (self.aniso_layered == 0.0
-                                                     or 1.0 < self.aniso_layered <= 10.0)):
-            raise ValueError(f"tip policy aniso_layered must be 0 (off) or in (1, 10], got "
-                             f"{self.aniso_layered!r}")
+        for name in ("aniso_rim", "aniso_layered"):
+            a = getattr(self, name)
+            if not (np.isfinite(a) and (a == 0.0 or 1.0 < a <= 10.0)):
+                raise ValueError(f"tip policy {name} must be 0 (off) or in (1, 10], got {a!r}")
         if not (np.isfinite(self.near_layered) and (self.near_layered == 0.0
                                                     or 0.2 <= self.near_layered <= 2.0)):
             raise ValueError(f"tip policy near_layered must be 0 (the rule's own) or in "

@@ -325,8 +325,8 @@ def evolve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, t_end: float = 
     (relaxation).  ``n_out`` equally spaced outputs (plus t = 0) are measured
     and kept; ``steady_tol`` stops at the first output with max|dx/dt| <=
     steady_tol G a (Gs a/mu when Ca = 0) on a quadrature plan made at that
-    shape (``stats["replans"]`` counts the renewals this took).  ``resolution``: a fixed mesh, or a
-    tip policy ('auto', the default; from a state, its own mesh), which
+    shape (``stats["replans"]`` counts the renewals this took).  ``resolution``:
+    a fixed mesh, or a tip policy ('auto', the default; from a state, its own mesh), which
     refines the mesh at outputs when the tip sharpens.  ``rtol``/``atol`` are
     those of scipy.integrate (atol default rtol/100, in units a)."""
     import pandas as pd
@@ -371,14 +371,14 @@ def evolve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, t_end: float = 
                 if bar is not None:
                     bar.update(float((outs[k] - outs[k - 1]) * (Ca if Ca > 0 else 1.0)))
                 k += 1
-                if (steady_tol is not None and rows[-1]["residual"] <= steady_tol
-                        and run.renew_plan(x)):      # measured again on a plan made at x
-                    rows[-1] = _measure_frame(run.kin, x, outs[k - 1], Ca)
                 if steady_tol is not None and rows[-1]["residual"] <= steady_tol:
-                    run.stats["status"] = (f"steady: max|dx/dt| <= {steady_tol:g} at "
-                                           f"t = {outs[k - 1]:.4g} mu a/Gs")
-                    done = True
-                    break
+                    if run.renew_plan(x):       # measured again on a plan made at x
+                        rows[-1] = _measure_frame(run.kin, x, outs[k - 1], Ca)
+                    if rows[-1]["residual"] <= steady_tol:
+                        run.stats["status"] = (f"steady: max|dx/dt| <= {steady_tol:g} at "
+                                               f"t = {outs[k - 1]:.4g} mu a/Gs")
+                        done = True
+                        break
                 refine = run.finer(x)
                 if refine is not None:
                     break

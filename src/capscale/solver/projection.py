@@ -11,9 +11,10 @@ Two routines:
 * :func:`project_to_element` (numerics 0.2): Gauss-Newton clamped to the
   square, from one start and without a line search.  On strongly curved,
   stretched elements (the rings at a pointed tip) it overshoots and stalls on
-  the boundary away from the minimum: on the dataset's long ends the apex was
-  off by more than 1e-3 of the element size on 44-795 pairs per state, by up to
-  0.57 of it (``experiments/closest_point.py``).
+  the boundary away from the minimum: on the dataset's pointed ends (C = 1 and
+  5 at Ca = 6) it leaves 33-39 % of sampled near pairs farther than the
+  closest point by more than 1e-3 of the element size, by up to 0.89 of it
+  (``experiments/closest_point.py``).
 * :func:`closest_point`: a projected Gauss-Newton with an active set and a
   sufficient-decrease line search, started from the nearest node and from the
   next best nodal local minimum (a wrapped tip element can have two basins).
@@ -53,43 +54,6 @@ def _interp_fields(F, xn, bw, s, t, lx, ly, out):
 
 
 @njit(cache=True)
-def project_to_element(Fe, xn, bw, p, s0, t0):
-    """Closest point of an element to p: Gauss-Newton on the interpolant,
-    clamped to [-1, 1]^2, from the parameters (s0, t0).  ``Fe`` (n, n, 9)
-    holds (x, t_xi, t_eta) at the element's nodes.  Returns (s, t, distance).
-    The numerics-0.2 routine (see the module docstring)."""
-    n = xn.shape[0]
-    lx = np.empty(n)
-    ly = np.empty(n)
-    v = np.empty(9)
-    s = s0
-    t = t0
-    for _ in range(12):
-        _interp_fields(Fe, xn, bw, s, t, lx, ly, v)
-        d0 = v[0] - p[0]
-        d1 = v[1] - p[1]
-        d2 = v[2] - p[2]
-        g1 = v[3] * d0 + v[4] * d1 + v[5] * d2
-        g2 = v[6] * d0 + v[7] * d1 + v[8] * d2
-        a11 = v[3] * v[3] + v[4] * v[4] + v[5] * v[5]
-        a12 = v[3] * v[6] + v[4] * v[7] + v[5] * v[8]
-        a22 = v[6] * v[6] + v[7] * v[7] + v[8] * v[8]
-        det = a11 * a22 - a12 * a12
-        ds = -(a22 * g1 - a12 * g2) / det
-        dt = -(-a12 * g1 + a11 * g2) / det
-        sn = min(1.0, max(-1.0, s + ds))
-        tn = min(1.0, max(-1.0, t + dt))
-        step = abs(sn - s) + abs(tn - t)
-        s = sn
-        t = tn
-        if step < 1e-13:
-            break
-    _interp_fields(Fe, xn, bw, s, t, lx, ly, v)
-    d = np.sqrt((v[0] - p[0]) ** 2 + (v[1] - p[1]) ** 2 + (v[2] - p[2]) ** 2)
-    return s, t, d
-
-
-@njit(cache=True)
 def _distance_model(Fe, xn, bw, p, s, t, lx, ly, v, out):
     """f = |x(s, t) - p|^2 / 2, its gradient (g1, g2) and the Gauss-Newton
     Hessian (a11, a12, a22) at (s, t) -> out[6]."""
@@ -103,6 +67,36 @@ def _distance_model(Fe, xn, bw, p, s, t, lx, ly, v, out):
     out[3] = v[3] * v[3] + v[4] * v[4] + v[5] * v[5]
     out[4] = v[3] * v[6] + v[4] * v[7] + v[5] * v[8]
     out[5] = v[6] * v[6] + v[7] * v[7] + v[8] * v[8]
+
+
+@njit(cache=True)
+def project_to_element(Fe, xn, bw, p, s0, t0):
+    """Closest point of an element to p: Gauss-Newton on the interpolant,
+    clamped to [-1, 1]^2, from the parameters (s0, t0).  ``Fe`` (n, n, 9)
+    holds (x, t_xi, t_eta) at the element's nodes.  Returns (s, t, distance).
+    The numerics-0.2 routine (see the module docstring)."""
+    n = xn.shape[0]
+    lx = np.empty(n)
+    ly = np.empty(n)
+    v = np.empty(9)
+    m = np.empty(6)
+    s = s0
+    t = t0
+    for _ in range(12):
+        _distance_model(Fe, xn, bw, p, s, t, lx, ly, v, m)
+        g1, g2, a11, a12, a22 = m[1], m[2], m[3], m[4], m[5]
+        det = a11 * a22 - a12 * a12
+        ds = -(a22 * g1 - a12 * g2) / det
+        dt = -(-a12 * g1 + a11 * g2) / det
+        sn = min(1.0, max(-1.0, s + ds))
+        tn = min(1.0, max(-1.0, t + dt))
+        step = abs(sn - s) + abs(tn - t)
+        s = sn
+        t = tn
+        if step < 1e-13:
+            break
+    _distance_model(Fe, xn, bw, p, s, t, lx, ly, v, m)
+    return s, t, np.sqrt(2.0 * m[0])
 
 
 @njit(cache=True, inline="always")
