@@ -4,7 +4,7 @@ VENV    ?= .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
-.PHONY: install demo test test-slow lint bench bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-hard convergence-orders convergence-tip reach-table branch-ends mesh-options quadrature stability whole-surface figures book clean
+.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-hard convergence-orders convergence-tip reach-table branch-ends mesh-options quadrature startup folds stability whole-surface figures book clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -54,6 +54,10 @@ edge-fit: $(STAMP)
 bench: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python benchmarks/bench_solver.py
 
+## bench-plan: one quadrature plan with each closest-point routine (one core, medians, ratios)
+bench-plan: $(STAMP)
+	NUMBA_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 $(BIN)/python benchmarks/bench_plan.py
+
 ## bench-arclength: a branch traced through its fold, secant directions against exact tangents
 bench-arclength: $(STAMP)
 	NUMBA_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 $(BIN)/python benchmarks/bench_arclength.py
@@ -93,8 +97,8 @@ convergence: $(STAMP)
 	    --fine auto:12,0.5,30 --jobs 2 --parquet data/convergence.parquet
 
 ## convergence-hard: six states of each hard branch (C = 30 ... 1000, the first and the last
-## among them) re-solved two orders higher (auto:12; auto:14 for C = 1000, which is on order
-## 12), with tip elements of half the size and polar order 30, on the branches' own projection
+## among them) re-solved two orders higher (auto:12; auto:16 for C = 1000, which is on order
+## 14), with tip elements of half the size and polar order 30, on the branches' own projection
 ## and preconditioner (studies/convergence_dataset.py; resumable)
 HARD_SETTINGS := --options precond_extension=0 slow_newton=0.5 --label fine --sample 6 \
 	--jobs 2 --parquet data/convergence_hard.parquet
@@ -103,7 +107,7 @@ convergence-hard: $(STAMP)
 	    --branches skalak_C30 skalak_C100 skalak_C300 \
 	    --fine auto:12,0.5,30,projection=active-set $(HARD_SETTINGS)
 	NUMBA_NUM_THREADS=1 $(BIN)/python studies/convergence_dataset.py --branches skalak_C1000 \
-	    --fine auto:14,0.5,30,projection=active-set $(HARD_SETTINGS)
+	    --fine auto:16,0.5,30,projection=active-set $(HARD_SETTINGS)
 
 ## convergence-orders: the order of convergence on the tip policy: Skalak C = 1 at Ca 0.5, 1, 2
 ## at orders 8, 10 (the default), 12 and 14 (same ring rule), each from the previous order's state,
@@ -173,6 +177,26 @@ quadrature: $(STAMP)
 	    --resolve-states skalak_C5/Ca_6.00000.npz skalak_C1/Ca_6.00000.npz \
 	    skalak_C0.1/Ca_2.87500.npz \
 	    --json data/quadrature.json
+
+## startup: start-up from the rest sphere (issue 15, item 3): for each case the Newton
+## solve, evolve until max|dx/dt| <= 1e-7 G a (at most 500/G) and the rightmost eigenvalues,
+## on one order-6 mesh -> data/startup.parquet (one row per case) and
+## data/startup_series.parquet (D(t), ...); resumable, cheapest cases first; about 2.5 h on one core
+STARTUP_CASES := skalak:1:0.25 skalak:1:0.5 skalak:1:1 skalak:5:0.5 skalak:5:2 \
+    neo-hookean:0:0.2 skalak:1:2 skalak:0.1:1 neo-hookean:0:0.4
+startup: $(STAMP)
+	cd studies && NUMBA_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 ../$(BIN)/python startup.py \
+	    --resolution 6 --cases $(STARTUP_CASES) --parquet ../data/startup.parquet
+
+## folds: where the neo-Hookean branch ends: pseudo-arclength continuation through its fold
+## (issue 15, item 1) on the dataset's mesh at Ca = 0.4 (order 10, two tip rings) and on the
+## same mesh at order 12, from the dataset's Ca = 0.35 state -> data/folds.parquet (+ _branch,
+## the traced points) and data/folds/ (the state nearest each fold); resumable; about 1 h on one core
+FOLD_MESHES := 10,1,4,1,2,0.2 12,1,4,1,2,0.2
+folds: $(STAMP)
+	cd studies && NUMBA_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 ../$(BIN)/python folds.py \
+	    --law neo-hookean --start-Ca 0.35 --from ../data/states/neo-hookean/Ca_0.35000.npz \
+	    --resolutions $(FOLD_MESHES) --ds 0.1 --parquet ../data/folds.parquet --states ../data/folds
 
 ## table: measure the committed states into data/steady_states.parquet (with the growth
 ## rates of data/stability.parquet merged in when it exists)

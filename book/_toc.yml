@@ -7,6 +7,7 @@ chapters:
   - file: softer
   - file: scaling
   - file: hardness
+  - file: dynamics
   - file: identify
   - file: limits
   - file: reproduce

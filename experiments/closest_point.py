@@ -7,12 +7,12 @@
 For each state, ``--pairs`` (target, image, element) pairs are drawn at random
 from the near band (a node of the element within 0.6 element diameters h of
 the imaged target, the target not a node of the element).  Each pair's
-closest point is found by both routines of solver/projection.py and by a
+closest point is found by the three routines of solver/projection.py and by a
 reference: a 41 x 41 grid search on the element polished by L-BFGS-B (the
 best of the three is the reference distance).  Printed: how many pairs each
 routine leaves farther than the reference by more than 1e-6 h and by more
 than 1e-3 h, and the worst excess (in h); then the plan's build time and its
-tiers with each routine (single run, other jobs may share the machine: a
+tiers with each routine (median of 3 runs, other jobs may share the machine: a
 ratio, not a benchmark).
 
 With --velocity, the nodal single-layer velocity of the state's own traction
@@ -34,7 +34,8 @@ from scipy.optimize import minimize
 import capscale
 from capscale.solver.interpolation import packed_fields
 from capscale.solver.kernels import element_sizes
-from capscale.solver.projection import _interp_fields, closest_point, project_to_element
+from capscale.solver.projection import (_interp_fields, closest_point, project_to_element,
+                                        second_derivative_fields)
 from capscale.solver.problem import Problem
 from capscale.solver.quadrature import PROJECTIONS, QuadratureRule
 from capscale.solver.stokes import plan_single_layer
@@ -80,6 +81,7 @@ def reference_distance(mesh, Fe, p):
 def pair_check(st, n_pairs, seed=0):
     mesh, x = st.mesh, st.x
     F = packed_fields(mesh, x)
+    F2 = second_derivative_fields(mesh.D, F)
     h = element_sizes(F)
     pairs = near_pairs(mesh, x, F, h)
     rng = np.random.default_rng(seed)
@@ -92,9 +94,11 @@ def pair_check(st, n_pairs, seed=0):
         k, l = np.unravel_index(dn.argmin(), dn.shape)
         d_gn = project_to_element(F[e], mesh.xi, mesh.bw, p, mesh.xi[k], mesh.xi[l])[2]
         d_as = closest_point(F[e], mesh.xi, mesh.bw, p)[2]
-        ref = min(reference_distance(mesh, F[e], p), d_gn, d_as)
+        d_nt = closest_point(F2[e], mesh.xi, mesh.bw, p, True)[2]
+        ref = min(reference_distance(mesh, F[e], p), d_gn, d_as, d_nt)
         excess["gauss-newton"].append((d_gn - ref) / h[e])
         excess["active-set"].append((d_as - ref) / h[e])
+        excess["newton"].append((d_nt - ref) / h[e])
     return len(pairs), len(sel), {k: np.array(v) for k, v in excess.items()}
 
 
@@ -116,12 +120,15 @@ def main(argv=None):
         for name in PROJECTIONS:
             rule = QuadratureRule.from_dict({**own, "projection": name})
             plan_single_layer(st.mesh, st.x, rule)              # compiled
-            t = time.perf_counter()
-            plan = plan_single_layer(st.mesh, st.x, rule)
-            dt = time.perf_counter() - t
+            times = []
+            for _ in range(3):
+                t = time.perf_counter()
+                plan = plan_single_layer(st.mesh, st.x, rule)
+                times.append(time.perf_counter() - t)
+            dt = float(np.median(times))
             tiers = np.bincount(plan.tiers, minlength=3)
-            print(f"  plan with {name:13s}: {dt:.2f} s, {plan.n_special} special pairs "
-                  f"(singular, polar, upsampled: {tiers[0]}, {tiers[1]}, {tiers[2]})")
+            print(f"  plan with {name:13s}: {dt:.3f} s (median of 3), {plan.n_special} special "
+                  f"pairs (singular, polar, upsampled: {tiers[0]}, {tiers[1]}, {tiers[2]})")
         if args.velocity:
             prob = Problem.make(st.law, st.C, st.Ca, st.resolution, st.quadrature)
             rules = {name: {**own, "projection": name} for name in PROJECTIONS}

@@ -85,6 +85,20 @@ def select_branch(table, law: str, C: float | None = None):
     return table[sel].sort_values("Ca")
 
 
+def load_startup(path=None):
+    """The start-up study (studies/startup.py, ``make startup``): a table with
+    one row per case (law, C, Ca, settling times, tail rate, rightmost
+    eigenvalue, costs) and the time series of every case (Gt, D, residual, ...)."""
+    import pandas as pd
+
+    cases = data_dir(path) / "startup.parquet"
+    series = data_dir(path) / "startup_series.parquet"
+    for f in (cases, series):
+        if not f.is_file():
+            raise DatasetError(f"{f}: no start-up study (run `make startup`)")
+    return pd.read_parquet(cases), pd.read_parquet(series)
+
+
 def state_of(table, law: str, C: float, Ca: float | None = None, path=None):
     """Load the state of branch (law, C) at Ca (nearest on the branch; the
     highest Ca when ``Ca`` is None)."""

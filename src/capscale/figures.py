@@ -1,4 +1,4 @@
-"""The paper's figures 1-11, and figures 12-17 beyond the paper, from capscale's own dataset.
+"""The paper's figures 1-11, and figures 12-19 beyond the paper, from capscale's own dataset.
 
 One function per figure (``figure1`` ... ``figure11``), each taking the
 steady-state table (and, for the shape figures, the dataset folder) and
@@ -18,8 +18,8 @@ from .analysis import predictions as pred
 from .analysis.fits import FitError, column, fit_branch
 from .analysis.paper import (FIGURE3_CA, PAPER_AREA_MARKS, PAPER_FITS,
                              PAPER_MAX_CA, PAPER_TENSION_RATIO)
-from .dataset import (FIGURE_BRANCHES, SOFT_BRANCHES, label, load_table,
-                      select_branch, state_of)
+from .dataset import (FIGURE_BRANCHES, SOFT_BRANCHES, DatasetError, label,
+                      load_startup, load_table, select_branch, state_of)
 
 STYLE = {("skalak", 0.1): dict(color="tab:red", marker="o"),
          ("skalak", 0.5): dict(color="tab:orange", marker="s"),
@@ -746,13 +746,118 @@ def figure17(table, data=None):
                          row_labels=["(a) from +z", "(b) askew"])
 
 
+def _no_data(text):
+    fig = plt.figure(figsize=(6, 2))
+    fig.text(0.5, 0.5, text, ha="center", wrap=True)
+    return fig
+
+
+def _startup_cases(data):
+    """The start-up study's cases (by branch, then Ca) and series, or None."""
+    try:
+        cases, series = load_startup(data)
+    except DatasetError:
+        return None, None
+    return cases.sort_values(["law", "C", "Ca"]).reset_index(drop=True), series
+
+
+def _case_style(cases, i):
+    """Colour of the case's branch; darker lines for larger Ca on the branch."""
+    r = cases.iloc[i]
+    st = STYLE.get((r["law"], float(r["C"])), dict(color="0.3", marker="o"))
+    same = cases[(cases["law"] == r["law"]) & np.isclose(cases["C"], r["C"])]
+    rank = int((same["Ca"] < r["Ca"]).sum())
+    ls = ["-", "--", "-.", ":"][rank % 4]
+    return st, ls
+
+
+def figure18(table, data=None):
+    """Beyond the paper: start-up from rest (studies/startup.py).  (a) The
+    deformation D(t) over its steady value; (b) the speed max|dx/dt| of the
+    membrane, with the decay exp(Re(lambda) G t) of the rightmost eigenvalue
+    of each steady state drawn over its tail (dotted, black)."""
+    cases, series = _startup_cases(data)
+    if cases is None:
+        return _no_data("no start-up study in the dataset (make startup)")
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2))
+    for i, r in cases.iterrows():
+        s = series[(series["law"] == r["law"]) & np.isclose(series["C"], r["C"])
+                   & np.isclose(series["Ca"], r["Ca"])].sort_values("Gt")
+        st, ls = _case_style(cases, i)
+        text = f"{label(r['law'], r['C'])}, Ca = {r['Ca']:g}"
+        gt, res = s["Gt"].to_numpy(), s["residual"].to_numpy()
+        a.plot(gt[1:], s["D"].to_numpy()[1:] / r["D"], ls=ls, color=st["color"], lw=1.3,
+               label=text)
+        b.semilogy(gt[1:], res[1:], ls=ls, color=st["color"], lw=1.3)
+        # the eigenvalue's decay over the tail window, anchored at its first point
+        win = (res <= r["tail_hi"]) & (res >= r["tail_lo"]) & (gt > 0)
+        if win.any():
+            j = np.nonzero(win)[0][0]
+            g = np.linspace(gt[j], gt[win].max(), 20)
+            b.semilogy(g, res[j] * np.exp(r["lambda_re"] * (g - gt[j])), ":", color="k",
+                       lw=1.6)
+    a.axhline(1.0, color="0.6", lw=0.8)
+    a.set_xscale("log")
+    a.set_xlabel("$G t$")
+    a.set_ylabel("$D(t) / D$ (steady)")
+    a.set_title("(a) deformation during start-up")
+    a.legend(fontsize=7, ncol=2)
+    b.set_xscale("log")
+    b.set_xlabel("$G t$")
+    b.set_ylabel(r"max$|dx/dt|$ / $(G a)$")
+    b.set_title(r"(b) approach; dotted: $e^{\mathrm{Re}\,\lambda\, G t}$ of the steady state")
+    for ax in (a, b):
+        _plain_log_ticks(ax, "x")
+    order = cases["resolution"].iloc[0]
+    fig.suptitle(f"Beyond the paper: start-up from the rest sphere (mesh {order}, "
+                 r"evolve until max|dx/dt| $\leq$ 1e-7 G a)", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def figure19(table, data=None):
+    """Beyond the paper: (a) the time a start-up takes to bring D within 1 %
+    (filled) and 0.1 % (open) of its steady value, against Ca; (b) the decay
+    rate of the last approach (open) and -Re(lambda) of the rightmost
+    eigenvalue of the steady state (filled), in units G."""
+    cases, _ = _startup_cases(data)
+    if cases is None:
+        return _no_data("no start-up study in the dataset (make startup)")
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2))
+    for (law, C), r in cases.groupby(["law", "C"], sort=False):
+        st = STYLE.get((law, float(C)), dict(color="0.3", marker="o"))
+        kw = dict(color=st["color"], marker=st["marker"])
+        a.plot(r["Ca"], r["t_1pct"], ls="-", label=label(law, C), **kw)
+        a.plot(r["Ca"], r["t_01pct"], ls=":", mfc="none", **kw)
+        b.plot(r["Ca"], -r["lambda_re"], ls="-", label=label(law, C), **kw)
+        b.plot(r["Ca"], r["tail_rate"], ls="none", mfc="none", ms=10, **kw)
+        open_ = ~r["steady"].astype(bool)
+        if open_.any():
+            a.plot(r["Ca"][open_], r["Gt_end"][open_], ls="none", marker="^", color="k",
+                   mfc="none", ms=9)
+    for ax in (a, b):
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("Ca")
+        _plain_log_ticks(ax)
+    a.set_ylabel("$G t$ to within 1 % (filled) and 0.1 % (open) of D")
+    a.set_title("(a) time to steady state")
+    a.legend(fontsize=8)
+    b.set_ylabel("rate / $G$")
+    b.set_title(r"(b) $-\mathrm{Re}\,\lambda$ (filled) and decay of the tail (open)")
+    fig.suptitle("Beyond the paper: how fast the steady states are reached", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
 FIGURES = {f"figure{k}": f for k, f in enumerate(
     [figure1, figure2, figure3, figure4, figure5, figure6, figure7, figure8, figure9,
-     figure10, figure11, figure12, figure13, figure14, figure15, figure16, figure17],
+     figure10, figure11, figure12, figure13, figure14, figure15, figure16, figure17,
+     figure18, figure19],
     start=1)}
-PAPER_FIGURES = [f"figure{k}" for k in range(1, 12)]   # figures 12-17 are beyond the paper
+PAPER_FIGURES = [f"figure{k}" for k in range(1, 12)]   # figures 12-19 are beyond the paper
 NEEDS_STATES = {"figure3", "figure4", "figure7", "figure8", "figure13",
-                "figure17"}   # also read data/
+                "figure17", "figure18", "figure19"}   # also read data/
 
 
 def make_all(out="figures", data=None, only=None) -> list[Path]:

@@ -8,7 +8,8 @@ from capscale.dataset import data_dir
 from capscale.solver.geometry import build_mesh
 from capscale.solver.interpolation import packed_fields
 from capscale.solver.kernels import element_sizes
-from capscale.solver.projection import _interp_fields, closest_point, project_to_element
+from capscale.solver.projection import (_interp_fields, _newton_model, closest_point,
+                                        project_to_element, second_derivative_fields)
 from capscale.solver.quadrature import QuadratureRule
 from capscale.solver.stokes import plan_single_layer
 
@@ -57,10 +58,12 @@ def test_closest_point_on_a_skewed_element_where_the_newton_step_leaves_the_squa
     T1 = np.stack([np.ones_like(s), np.zeros_like(s), 0.6 * s], axis=-1)
     T2 = np.stack([0.9 * np.ones_like(s), np.ones_like(s), np.zeros_like(s)], axis=-1)
     Fe = np.ascontiguousarray(np.concatenate([X, T1, T2], axis=-1))
+    F2 = second_derivative_fields(mesh.D, Fe[None])[0]
     rng = np.random.default_rng(3)
     for p in rng.uniform([-2.5, -1.6, -0.6], [2.5, 1.6, 0.9], size=(200, 3)):
-        d = closest_point(Fe, mesh.xi, mesh.bw, p)[2]
-        assert d <= _grid_and_polish(mesh, Fe, p) + 1e-9, p
+        ref = _grid_and_polish(mesh, Fe, p) + 1e-9
+        assert closest_point(Fe, mesh.xi, mesh.bw, p)[2] <= ref, p
+        assert closest_point(F2, mesh.xi, mesh.bw, p, True)[2] <= ref, p
 
 
 @pytest.fixture(scope="module")
@@ -70,14 +73,17 @@ def pointed_end():
     return capscale.load(data_dir() / "states" / "skalak_C5" / "Ca_6.00000.npz")
 
 
-def test_closest_point_on_the_pointed_end_of_a_dataset_state(pointed_end):
+@pytest.mark.parametrize("newton", [False, True], ids=["active-set", "newton"])
+def test_closest_point_on_the_pointed_end_of_a_dataset_state(pointed_end, newton):
     """Pairs of the plan's near band at a pointed end, against a grid search
-    polished by L-BFGS-B: the active-set projection finds every closest point
-    to 1e-6 element diameters.  (The 0.2 clamped Gauss-Newton from the nearest
-    node misses about a third of them by more than 1e-3 h there.)"""
+    polished by L-BFGS-B: the active-set projection, with Gauss-Newton or
+    Newton steps, finds every closest point to 1e-6 element diameters.  (The
+    0.2 clamped Gauss-Newton from the nearest node misses about a third of them
+    by more than 1e-3 h there.)"""
     st = pointed_end
     mesh, x = st.mesh, st.x
     F = packed_fields(mesh, x)
+    F2 = second_derivative_fields(mesh.D, F) if newton else F
     h = element_sizes(F)
     rng = np.random.default_rng(7)
     misses, n = [], 0
@@ -88,7 +94,7 @@ def test_closest_point_on_the_pointed_end_of_a_dataset_state(pointed_end):
         if dn.min() >= 0.6 * h[e] or tgt in mesh.conn[e]:
             continue
         n += 1
-        d = closest_point(F[e], mesh.xi, mesh.bw, p)[2]
+        d = closest_point(F2[e], mesh.xi, mesh.bw, p, newton)[2]
         ref = _grid_and_polish(mesh, F[e], p)
         if d > ref + 1e-6 * h[e]:
             misses.append((tgt, img, e, (d - ref) / h[e]))
@@ -111,7 +117,7 @@ def test_the_rule_chooses_the_projection_and_records_it(pointed_end):
     assert rules["active-set"].overrides()["projection"] == "active-set"
     assert "projection" not in (QuadratureRule().overrides() or {})
     with pytest.raises(ValueError, match="projection"):
-        QuadratureRule(projection="newton")
+        QuadratureRule(projection="gauss")
 
 
 def test_the_active_set_routine_is_never_farther_than_the_old_one():
@@ -129,3 +135,45 @@ def test_the_active_set_routine_is_never_farther_than_the_old_one():
             d0 = project_to_element(F[e], mesh.xi, mesh.bw, p, mesh.xi[k], mesh.xi[l])[2]
             d1 = closest_point(F[e], mesh.xi, mesh.bw, p)[2]
             assert d1 <= d0 + 1e-12, (tgt, e, d1, d0)
+
+
+def test_the_newton_model_holds_the_exact_hessian(pointed_end):
+    """The Hessian of f = |x(s, t) - p|^2 / 2 that the Newton steps use (the
+    Gauss-Newton matrix plus d . x_ss, d . x_st, d . x_tt from
+    second_derivative_fields) is the derivative of its gradient: central
+    differences agree to 1e-5 (measured 3.6e-7), on a tip element of a pointed end where the
+    curvature term is large."""
+    st = pointed_end
+    mesh = st.mesh
+    F2 = second_derivative_fields(mesh.D, packed_fields(mesh, st.x))
+    e = int(np.argmax(element_sizes(F2) ** -1))          # the smallest element: the tip's
+    n = mesh.n
+    lx, ly, v, m = np.empty(n), np.empty(n), np.empty(18), np.empty(9)
+    p = F2[e, n // 2, n // 2, :3] + 0.3 * element_sizes(F2)[e] * np.array([1.0, 0.5, -0.4])
+
+    def model(s, t):
+        _newton_model(F2[e], mesh.xi, mesh.bw, p, s, t, lx, ly, v, m)
+        return m.copy()
+
+    s0, t0, eps = 0.137, -0.291, 1e-5
+    H = model(s0, t0)
+    gs = (model(s0 + eps, t0)[1:3] - model(s0 - eps, t0)[1:3]) / (2 * eps)
+    gt = (model(s0, t0 + eps)[1:3] - model(s0, t0 - eps)[1:3]) / (2 * eps)
+    scale = abs(H[6]) + abs(H[8])
+    assert abs(gs[0] - H[6]) <= 1e-5 * scale and abs(gt[1] - H[8]) <= 1e-5 * scale
+    assert abs(gs[1] - H[7]) <= 1e-5 * scale and abs(gt[0] - H[7]) <= 1e-5 * scale
+    # and the curvature term matters there: the Gauss-Newton matrix differs
+    assert abs(H[6] - H[3]) + abs(H[8] - H[5]) > 1e-3 * scale
+
+
+def test_the_newton_plan_has_the_active_set_plans_pairs_and_distances(pointed_end):
+    """projection="newton" classifies the same pairs into the same tiers as
+    "active-set" and finds the same distances (to 1e-9 h) on a pointed end."""
+    st = pointed_end
+    plans = {name: plan_single_layer(st.mesh, st.x, QuadratureRule.from_dict(
+                 {**(st.quadrature or {}), "projection": name}))
+             for name in ("active-set", "newton")}
+    a, b = plans["active-set"].rows, plans["newton"].rows
+    assert np.array_equal(a[:, [0, 1, 2, 6]], b[:, [0, 1, 2, 6]])
+    h = element_sizes(packed_fields(st.mesh, st.x))[a[:, 2].astype(int)]
+    assert np.abs(a[:, 5] - b[:, 5]).max() <= 1e-9 * h.max()

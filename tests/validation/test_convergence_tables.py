@@ -121,7 +121,7 @@ def test_a_fine_row_is_the_solvers(table):
 
 
 # --- the hard branches (issue 14): data/convergence_hard.parquet, `make convergence-hard`:
-# six states of each branch re-solved two orders higher (auto:12; auto:14 for C = 1000),
+# six states of each branch re-solved two orders higher (auto:12; auto:16 for C = 1000),
 # tip elements half as large, polar order 30, on the branches' own projection
 HARD = (30.0, 100.0, 300.0, 1000.0)
 # (hardnesses, Ca range, columns, bound) as README quotes them ("Hard capsules")

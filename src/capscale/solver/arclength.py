@@ -445,7 +445,8 @@ class _Tracer:
         self.prob = prob
         self.secant = secant         # step directions are chords, no tangent solves
         # the leak bound of the points (a fold location tightens tol, not this)
-        self.multiplier_tol = options.tol if multiplier_tol is None else multiplier_tol
+        self.multiplier_tol = (max(options.tol, options.leak_tol) if multiplier_tol is None
+                               else multiplier_tol)
         self.counts = counts         # another tracer that also counts this one's work
         self.opt = options
         self.verbose = verbose

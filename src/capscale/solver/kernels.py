@@ -78,14 +78,17 @@ def element_sizes(xe):
 
 
 @njit(cache=True)
-def classify_pairs(x, F, conn, fixed, images, xn, bw, near, polar, exact):
+def classify_pairs(x, F, conn, fixed, images, xn, bw, near, polar, projection):
     """For every (target node, image, element) decide the quadrature tier
     (quadrature.py): far (GLL, not listed), singular (the target is a node of
     the image element), near polar (closest point closer than ``polar`` * h_e)
     or upsampled (closer than ``near`` * h_e), h_e the element diameter.
-    ``F`` (E, n, n, 9): element fields (x, t_xi, t_eta).  The closest point
-    is :func:`~capscale.solver.projection.closest_point` when ``exact``, else
-    the 0.2 clamped Gauss-Newton from the nearest node.
+    ``F`` (E, n, n, 9): element fields (x, t_xi, t_eta; 18 with x_ss, x_st,
+    x_tt for the Newton projection).  The closest point is found by the
+    routine of index ``projection`` in quadrature.PROJECTIONS: 0 the 0.2
+    clamped Gauss-Newton from the nearest node, 1 the active-set
+    :func:`~capscale.solver.projection.closest_point`, 2 the same with Newton
+    steps.
 
     Returns excl (nt, 8, E) bool and the plan table of the listed pairs
     (columns COL_TARGET ... COL_TIER).
@@ -136,8 +139,8 @@ def classify_pairs(x, F, conn, fixed, images, xn, bw, near, polar, exact):
                                 ll = l
                     if np.sqrt(best) > near * h[e]:
                         continue
-                    if exact:
-                        xi0, eta0, dist = closest_point(F[e], xn, bw, p)
+                    if projection > 0:
+                        xi0, eta0, dist = closest_point(F[e], xn, bw, p, projection == 2)
                     else:
                         xi0, eta0, dist = project_to_element(F[e], xn, bw, p, xn[kk], xn[ll])
                     if dist > near * h[e]:

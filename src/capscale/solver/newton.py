@@ -86,7 +86,11 @@ class SolverOptions:
     (0: never; RESCUE_SLOW_NEWTON = 0.5 rescues the pointed ends).
     ``precond_extension`` weighs the Ca E term of the preconditioner (1: the
     elastic Jacobian; 0: without it, which hard membranes need, see
-    :func:`elastic_jacobian`)."""
+    :func:`elastic_jacobian`).  A converged state's volume multiplier (the
+    discretisation's volume leak) may be MULTIPLIER_FACTOR times
+    max(tol, ``leak_tol``, MULTIPLIER_FLOOR) in units G a: ``leak_tol`` > tol
+    lets a state be solved far below the tolerance its mesh's leak was
+    accepted at (0: tol alone)."""
 
     tol: float = 1e-6
     vol_tol: float = 1e-6
@@ -98,12 +102,14 @@ class SolverOptions:
     min_step_fraction: float = 1.0 / 64.0
     slow_newton: float = 0.0
     precond_extension: float = 1.0
+    leak_tol: float = 0.0
 
     # (low, high) of each field, both inclusive
     _BOUNDS = dict(tol=(1e-13, 1e-2), vol_tol=(1e-13, 1e-2), max_newton=(1, 200),
                    gmres_tol=(1e-10, 0.5), ca_step=(1e-6, 100.0), prestretch=(1.0, 2.0),
                    direct_ca=(0.0, 100.0), min_step_fraction=(1e-9, 1.0),
-                   slow_newton=(0.0, 1.0), precond_extension=(0.0, 1.0))
+                   slow_newton=(0.0, 1.0), precond_extension=(0.0, 1.0),
+                   leak_tol=(0.0, 1e-2))
 
     def __post_init__(self):
         for f in fields(self):
@@ -205,7 +211,7 @@ class Newton:
         self.exact_shape_derivative = False
         self._last_alpha = 0.0
         # the leak |m|/(G a) a converged state may have: MULTIPLIER_FACTOR times this
-        self.multiplier_tol = options.tol
+        self.multiplier_tol = max(options.tol, options.leak_tol)
 
     # packing -------------------------------------------------------------
     def pack(self, x, m):

@@ -18,9 +18,11 @@ angular nodes where the integrand peaks (off by default).
 
 The distance d, and the apex of the polar rule, come from a closest-point
 projection onto the element (solver/projection.py): ``projection`` chooses
-the routine ("gauss-newton", the default of numerics 0.2, or "active-set",
+the routine ("gauss-newton", the default of numerics 0.2; "active-set",
 which finds the true closest point where the former stalls on stretched
-elements; it becomes the default with the next regeneration of the data).
+elements; or "newton", the active-set routine with exact-Hessian steps, which
+finds the same points in a third of the time; one of the last two becomes the
+default with the next regeneration of the data).
 
 A ``QuadratureRule`` holds these numbers; a ``SingleLayerPlan`` the pairs
 that need the first three tiers, as a float table whose columns are named by
@@ -40,7 +42,7 @@ TIER_SINGULAR, TIER_POLAR, TIER_UPSAMPLED = 0, 1, 2
 TIER_NAMES = {TIER_SINGULAR: "singular", TIER_POLAR: "near_polar",
               TIER_UPSAMPLED: "upsampled"}
 # closest-point routines of the plan (solver/projection.py)
-PROJECTIONS = ("gauss-newton", "active-set")
+PROJECTIONS = ("gauss-newton", "active-set", "newton")
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,8 @@ from .geometry import OctantMesh
 from .kernels import (classify_pairs, far_field_apply, far_field_matrix, near_field_apply,
                       near_field_matrix)
 from .interpolation import packed_fields
-from .quadrature import (COL_TARGET, DEFAULT_RULE, TIER_UPSAMPLED, QuadratureRule,
+from .projection import second_derivative_fields
+from .quadrature import (COL_TARGET, DEFAULT_RULE, PROJECTIONS, TIER_UPSAMPLED, QuadratureRule,
                          SingleLayerPlan, target_offsets)
 from .spectral import gauss
 from .surface import gauss_surface, tangents
@@ -47,9 +48,12 @@ def plan_single_layer(mesh: OctantMesh, x: np.ndarray, rule: QuadratureRule | No
     images = mesh.images if images is None else images
     if overrides:
         rule = QuadratureRule.from_dict({**rule.__dict__, **overrides})
-    excl, rows = classify_pairs(np.ascontiguousarray(x), packed_fields(mesh, x), mesh.conn,
-                                mesh.fixed, images, mesh.xi, mesh.bw, float(rule.near),
-                                float(rule.polar), rule.projection == "active-set")
+    F = packed_fields(mesh, x)
+    code = PROJECTIONS.index(rule.projection)
+    if rule.projection == "newton":
+        F = second_derivative_fields(mesh.D, F)
+    excl, rows = classify_pairs(np.ascontiguousarray(x), F, mesh.conn, mesh.fixed, images,
+                                mesh.xi, mesh.bw, float(rule.near), float(rule.polar), code)
     rows = np.ascontiguousarray(rows[np.argsort(rows[:, COL_TARGET], kind="stable")])
     return SingleLayerPlan(excl, rows, target_offsets(rows, x.shape[0]), rule,
                            rule.polar_order(mesh.n), rule.upsampled_order(mesh.n))
