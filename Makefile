@@ -181,7 +181,7 @@ quadrature: $(STAMP)
 ## startup: start-up from the rest sphere (issue 15, item 3): for each case the Newton
 ## solve, evolve until max|dx/dt| <= 1e-7 G a (at most 500/G) and the rightmost eigenvalues,
 ## on one order-6 mesh -> data/startup.parquet (one row per case) and
-## data/startup_series.parquet (D(t), ...); resumable, cheapest cases first; about 2.5 h on one core
+## data/startup_series.parquet (D(t), ...); resumable, cheapest cases first; about 40 min on one core
 STARTUP_CASES := skalak:1:0.25 skalak:1:0.5 skalak:1:1 skalak:5:0.5 skalak:5:2 \
     neo-hookean:0:0.2 skalak:1:2 skalak:0.1:1 neo-hookean:0:0.4
 startup: $(STAMP)
@@ -189,10 +189,11 @@ startup: $(STAMP)
 	    --resolution 6 --cases $(STARTUP_CASES) --parquet ../data/startup.parquet
 
 ## folds: where the neo-Hookean branch ends: pseudo-arclength continuation through its fold
-## (issue 15, item 1) on the dataset's mesh at Ca = 0.4 (order 10, two tip rings) and on the
-## same mesh at order 12, from the dataset's Ca = 0.35 state -> data/folds.parquet (+ _branch,
-## the traced points) and data/folds/ (the state nearest each fold); resumable; about 1 h on one core
-FOLD_MESHES := 10,1,4,1,2,0.2 12,1,4,1,2,0.2
+## (issue 15, item 1) on the dataset's mesh at Ca = 0.4 (order 10, two tip rings), on the same
+## mesh at order 12 and with a third ring, from the dataset's Ca = 0.35 state ->
+## data/folds.parquet (+ _branch, the traced points) and data/folds/ (the state nearest each
+## fold); resumable; about 50 min on one core
+FOLD_MESHES := 10,1,4,1,2,0.2 12,1,4,1,2,0.2 10,1,4,1,3,0.2
 folds: $(STAMP)
 	cd studies && NUMBA_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 ../$(BIN)/python folds.py \
 	    --law neo-hookean --start-Ca 0.35 --from ../data/states/neo-hookean/Ca_0.35000.npz \

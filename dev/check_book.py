@@ -14,7 +14,7 @@ EXPECTED = {
     "results.html": {"figure-1-": 1, "figure-2-": 1, "figures-3-and-4-": 2, "figure-5-": 1,
                      "figure-6-": 1, "figure-7-": 1, "figure-8-": 1, "figures-9": 3},
     "scaling.html": {"local-exponents": 1, "what-the-lateral-term-does": 1},
-    "dynamics.html": {"start-up-from-rest": 2},
+    "dynamics.html": {"start-up-from-rest": 2, "where-the-neo-hookean-branch-ends": 1},
 }
 
 

@@ -18,8 +18,8 @@ states of each branch, evenly spaced in the branch's order and including its
 first and last.
 
 The hard branches (C = 30 ... 1000, data/convergence_hard.parquet) are
-refined from their own policy: order +2 (auto:12 for order 10, auto:14 for
-C = 1000's order 12), tip elements of half the size, polar order 30
+refined from their own policy: order +2 (auto:12 for order 10, auto:16 for
+C = 1000's order 14), tip elements of half the size, polar order 30
 (``make convergence-hard``).  The states are
 independent tasks, run by --jobs processes, the most expensive (highest Ca)
 first; each state's rows are merged into the table as it finishes, so an

@@ -1,4 +1,4 @@
-"""The paper's figures 1-11, and figures 12-19 beyond the paper, from capscale's own dataset.
+"""The paper's figures 1-11, and figures 12-20 beyond the paper, from capscale's own dataset.
 
 One function per figure (``figure1`` ... ``figure11``), each taking the
 steady-state table (and, for the shape figures, the dataset folder) and
@@ -850,14 +850,58 @@ def figure19(table, data=None):
     return fig
 
 
+def figure20(table, data=None):
+    """Beyond the paper: the neo-Hookean branch through its fold
+    (studies/folds.py, pseudo-arclength continuation): (a) L_c and (b) the tip
+    curvature C_xy against Ca, the dataset's states (markers) and the traced
+    branch on each mesh (lines), its fold Ca* marked."""
+    from .dataset import data_dir
+
+    try:
+        import pandas as pd
+        folds = pd.read_parquet(data_dir(data) / "folds.parquet")
+        points = pd.read_parquet(data_dir(data) / "folds_branch.parquet")
+    except (FileNotFoundError, OSError):
+        return _no_data("no fold study in the dataset (make folds)")
+    fig, axs = plt.subplots(1, 2, figsize=(11, 4.2))
+    r = select_branch(table, "neo-hookean", 0.0)
+    styles = ["-", "--", ":", "-."]
+    for ax, q, name in ((axs[0], "Lc", "$L_c$"), (axs[1], "C_xy", r"$\mathcal{C}_{xy}$")):
+        ax.plot(r["Ca"], r[q], "v", color="k", ms=5, label="dataset (natural continuation)")
+        for i, (_, f) in enumerate(folds.iterrows()):
+            b = points[points["resolution"] == f["resolution"]].sort_values("s")
+            ax.plot(b["Ca"], b[q], styles[i % 4], marker=".", color=f"C{i}", lw=1.3,
+                    label=f"arclength, mesh {f['resolution']}: $Ca^*$ = {f['Ca_star']:.5f}")
+            ax.plot([f["Ca_star"]], [f[q]], "o", mfc="none", color=f"C{i}", ms=9)
+        ax.set_xlabel("Ca")
+        ax.set_ylabel(name)
+    # the turning point, enlarged
+    ins = axs[0].inset_axes([0.1, 0.31, 0.4, 0.3])
+    for i, (_, f) in enumerate(folds.iterrows()):
+        b = points[points["resolution"] == f["resolution"]].sort_values("s")
+        ins.plot(b["Ca"], b["Lc"], styles[i % 4], marker=".", color=f"C{i}", lw=1.2)
+        ins.axvline(f["Ca_star"], color=f"C{i}", lw=0.6)
+    star = folds["Ca_star"].max()
+    ins.set_xlim(star - 0.008, star + 0.001)
+    ins.set_ylim(3.0, points["Lc"].max() * 1.02)
+    ins.tick_params(labelsize=6)
+    axs[1].set_yscale("log")
+    axs[0].legend(fontsize=7, loc="upper left")
+    axs[0].set_title("(a) length: the branch turns back at $Ca^*$")
+    axs[1].set_title("(b) tip curvature on both sides of the fold")
+    fig.suptitle("Beyond the paper: the neo-Hookean branch through its fold", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
 FIGURES = {f"figure{k}": f for k, f in enumerate(
     [figure1, figure2, figure3, figure4, figure5, figure6, figure7, figure8, figure9,
      figure10, figure11, figure12, figure13, figure14, figure15, figure16, figure17,
-     figure18, figure19],
+     figure18, figure19, figure20],
     start=1)}
-PAPER_FIGURES = [f"figure{k}" for k in range(1, 12)]   # figures 12-19 are beyond the paper
+PAPER_FIGURES = [f"figure{k}" for k in range(1, 12)]   # figures 12-20 are beyond the paper
 NEEDS_STATES = {"figure3", "figure4", "figure7", "figure8", "figure13",
-                "figure17", "figure18", "figure19"}   # also read data/
+                "figure17", "figure18", "figure19", "figure20"}   # also read data/
 
 
 def make_all(out="figures", data=None, only=None) -> list[Path]:

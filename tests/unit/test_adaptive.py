@@ -106,7 +106,7 @@ def test_rim_strips_are_the_fewest_that_resolve_the_rim_curvature():
     assert nxt.quadrature(0, None, 2) == {"q": 25, "aniso": 4.0, "near": 1.0,
                                            "projection": "active-set"}
     assert TipPolicy().quadrature(2) == {"q": 25} and TipPolicy().quadrature(1) is None
-    for bad in ("aniso_layered=0.5", "near_layered=3", "projection=newton"):
+    for bad in ("aniso_layered=0.5", "near_layered=3", "projection=gauss"):
         with pytest.raises(ValueError, match="tip policy"):
             TipPolicy.parse("auto:10," + bad)
     assert p.admits(p.resolution(1, 2)) and not p.admits(Resolution.parse(

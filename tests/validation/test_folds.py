@@ -1,0 +1,56 @@
+"""The committed fold study (data/folds.parquet, `make folds`, studies/folds.py):
+the neo-Hookean branch ends in a fold, located on several meshes."""
+import numpy as np
+import pandas as pd
+import pytest
+
+import capscale
+from capscale.analysis.measure import measure
+from capscale.dataset import data_dir, load_table, select_branch
+
+
+@pytest.fixture(scope="module")
+def folds():
+    f = data_dir() / "folds.parquet"
+    if not f.is_file():
+        pytest.skip("no fold study (make folds)")
+    return pd.read_parquet(f), pd.read_parquet(data_dir() / "folds_branch.parquet")
+
+
+def test_the_neo_hookean_branch_turns_back_at_the_same_ca_on_every_mesh(folds):
+    """Each mesh finds one fold, a maximum of Ca, located to 1e-5 relative; the
+    meshes (orders 10 and 12, two or three tip rings) agree on Ca* to 1e-4
+    relative (issue 15, item 1)."""
+    table, _ = folds
+    assert len(table) >= 2 and (table.folds == 1).all() and (table.kind == "maximum").all()
+    assert (table.Ca_error / table.Ca_star <= 1e-5).all()
+    spread = (table.Ca_star.max() - table.Ca_star.min()) / table.Ca_star.mean()
+    assert spread <= 1e-4, table[["resolution", "Ca_star"]]
+
+
+def test_the_fold_lies_beyond_every_dataset_state_and_the_branch_goes_back(folds):
+    """Ca* is above the dataset's last neo-Hookean state (natural continuation
+    in Ca ends before the fold), and the traced points past the fold are longer
+    capsules at smaller Ca: the branch turns back, it does not end."""
+    table, points = folds
+    nh = select_branch(load_table(), "neo-hookean", 0.0)
+    assert (table.Ca_star > nh.Ca.max()).all()
+    for _, f in table.iterrows():
+        b = points[points.resolution == f.resolution].sort_values("s")
+        after = b[b.s > b[b.fold].s.iloc[0]]
+        assert len(after) >= 2
+        assert (after.Ca < f.Ca_star).all() and (after.Lc > f.Lc).all()
+        assert np.all(np.diff(b.Lc.to_numpy()) > 0)          # L_c grows along s
+
+
+def test_recompute_the_state_nearest_the_fold(folds):
+    """The committed state nearest the fold (order 10) is a steady state: Newton
+    from it on its own mesh stays put and measures as the table says."""
+    table, _ = folds
+    row = table[table.order == 10].iloc[0]
+    name = f"neo-hookean_C0_{'_'.join(row.resolution.strip('()').split(', '))}.npz"
+    st = capscale.load(data_dir() / "folds" / name)
+    again = capscale.solve("neo-hookean", 0.0, st.Ca, resolution=st.resolution, initial=st)
+    assert again.converged, again.reason
+    m = measure(again)
+    assert m.Lc == pytest.approx(row.Lc, rel=1e-4) and st.Ca == pytest.approx(row.Ca_point)
