@@ -182,3 +182,17 @@ def test_a_leaking_discretisation_is_refused_with_a_bound_that_a_tight_tol_keeps
         assert (verdict == "converged") is ok, (tol, leak, verdict)
         if not ok:
             assert "too coarse" in verdict
+
+
+def test_leak_tol_lets_a_converged_state_be_solved_far_below_its_tolerance():
+    """On a coarse mesh (order 4, C = 1, Ca = 1) the volume multiplier, the
+    mesh's volume leak, is 2e-5 G a: accepted at tol = 1e-6 (bound 1e-4),
+    refused at tol = 1e-9 (bound 100 * 1e-7), accepted again there with the
+    leak bound of the first solve (leak_tol = 1e-6)."""
+    st = capscale.solve("skalak", 1.0, 1.0, resolution=4)
+    assert st.converged and 1e-5 < abs(st.multiplier) < 1e-4
+    tight = capscale.solve("skalak", 1.0, 1.0, resolution=4, initial=st, tol=1e-9)
+    assert not tight.converged and "volume multiplier" in tight.reason
+    again = capscale.solve("skalak", 1.0, 1.0, resolution=4, initial=st, tol=1e-9,
+                           leak_tol=1e-6)
+    assert again.converged and again.residual <= 1e-9
