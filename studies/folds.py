@@ -90,12 +90,7 @@ def main(argv=None):
         row, table, fold_state = run(a.law, a.C, a.start_Ca, resolution, a.ds, a.max_points,
                                      a.after_fold, a.initial)
         write([row], path, append=True, key=KEY)
-        if branch_path.is_file():
-            old = pd.read_parquet(branch_path)
-            old = old[~((old.law == row["law"]) & np.isclose(old.C, row["C"])
-                        & (old.resolution == row["resolution"]))]
-            table = pd.concat([old, table], ignore_index=True)
-        table.to_parquet(branch_path, index=False)
+        write(table, branch_path, append=True, key=KEY)
         if fold_state is not None and a.states:
             Path(a.states).mkdir(parents=True, exist_ok=True)
             name = f"{a.law}_C{a.C:g}_{'_'.join(row['resolution'].strip('()').split(', '))}.npz"

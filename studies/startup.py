@@ -108,8 +108,6 @@ def done_already(path: Path, law, C, Ca, resolution, t_end, steady_tol) -> bool:
 
 
 def main(argv=None):
-    import pandas as pd
-
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--cases", nargs="+", required=True, help="law:C:Ca, e.g. skalak:1:0.5")
     ap.add_argument("--resolution", type=int, default=6, help="the mesh's order (6)")
@@ -132,12 +130,7 @@ def main(argv=None):
         row, series = run_case(law, C, Ca, a.resolution, a.t_end, a.n_out, a.steady_tol,
                                a.rtol, a.k, a.tail)
         write([row], path, append=True, key=KEY)
-        old = pd.read_parquet(series_path) if series_path.is_file() else None
-        if old is not None:
-            old = old[~((old.law == row["law"]) & np.isclose(old.C, row["C"])
-                        & np.isclose(old.Ca, row["Ca"]) & (old.resolution == row["resolution"]))]
-            series = pd.concat([old, series], ignore_index=True)
-        series.to_parquet(series_path, index=False)
+        write(series, series_path, append=True, key=KEY)
         print(f"{text}: {row['status']}; t(1 %) = {row['t_1pct']:.3g}/G, tail "
               f"{row['tail_rate']:.4g} G against Re lambda {row['lambda_re']:.4g} G, "
               f"evolve/solve {row['ratio']:.3g}", flush=True)

@@ -99,6 +99,20 @@ def load_startup(path=None):
     return pd.read_parquet(cases), pd.read_parquet(series)
 
 
+def load_folds(path=None):
+    """The fold study (studies/folds.py, ``make folds``): one row per mesh
+    (Ca*, its error, the measurements nearest the fold) and the traced points
+    of every mesh (s, Ca, dCa/ds, Lc, ...)."""
+    import pandas as pd
+
+    folds = data_dir(path) / "folds.parquet"
+    points = data_dir(path) / "folds_branch.parquet"
+    for f in (folds, points):
+        if not f.is_file():
+            raise DatasetError(f"{f}: no fold study (run `make folds`)")
+    return pd.read_parquet(folds), pd.read_parquet(points)
+
+
 def state_of(table, law: str, C: float, Ca: float | None = None, path=None):
     """Load the state of branch (law, C) at Ca (nearest on the branch; the
     highest Ca when ``Ca`` is None)."""

@@ -18,7 +18,7 @@ from .analysis import predictions as pred
 from .analysis.fits import FitError, column, fit_branch
 from .analysis.paper import (FIGURE3_CA, PAPER_AREA_MARKS, PAPER_FITS,
                              PAPER_MAX_CA, PAPER_TENSION_RATIO)
-from .dataset import (FIGURE_BRANCHES, SOFT_BRANCHES, DatasetError, label,
+from .dataset import (FIGURE_BRANCHES, SOFT_BRANCHES, DatasetError, label, load_folds,
                       load_startup, load_table, select_branch, state_of)
 
 STYLE = {("skalak", 0.1): dict(color="tab:red", marker="o"),
@@ -738,9 +738,7 @@ def figure17(table, data=None):
     hard = table[(table["law"] == "skalak") & (table["C"] >= HARD_MIN_C)]
     cases = [("skalak", float(C), float(r["Ca"].max())) for C, r in hard.groupby("C")]
     if not cases:
-        fig = plt.figure(figsize=(6, 2))
-        fig.text(0.5, 0.5, f"no branch with C >= {HARD_MIN_C:g} in the dataset", ha="center")
-        return fig
+        return _no_data(f"no branch with C >= {HARD_MIN_C:g} in the dataset")
     return _shape_figure(table, cases, [(90, -90), (55, -80)],
                          "Beyond the paper: hard capsules at the ends of their branches", data,
                          row_labels=["(a) from +z", "(b) askew"])
@@ -761,10 +759,16 @@ def _startup_cases(data):
     return cases.sort_values(["law", "C", "Ca"]).reset_index(drop=True), series
 
 
+def _style(law, C):
+    """A branch's colour and marker (grey circles for a branch STYLE lacks)."""
+    return STYLE.get((law, float(C)), dict(color="0.3", marker="o"))
+
+
 def _case_style(cases, i):
-    """Colour of the case's branch; darker lines for larger Ca on the branch."""
+    """Colour of the case's branch, and its line style by the rank of its Ca
+    on the branch (solid, dashed, dash-dot, dotted)."""
     r = cases.iloc[i]
-    st = STYLE.get((r["law"], float(r["C"])), dict(color="0.3", marker="o"))
+    st = _style(r["law"], r["C"])
     same = cases[(cases["law"] == r["law"]) & np.isclose(cases["C"], r["C"])]
     rank = int((same["Ca"] < r["Ca"]).sum())
     ls = ["-", "--", "-.", ":"][rank % 4]
@@ -825,7 +829,7 @@ def figure19(table, data=None):
         return _no_data("no start-up study in the dataset (make startup)")
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2))
     for (law, C), r in cases.groupby(["law", "C"], sort=False):
-        st = STYLE.get((law, float(C)), dict(color="0.3", marker="o"))
+        st = _style(law, C)
         kw = dict(color=st["color"], marker=st["marker"])
         a.plot(r["Ca"], r["t_1pct"], ls="-", label=label(law, C), **kw)
         a.plot(r["Ca"], r["t_01pct"], ls=":", mfc="none", **kw)
@@ -855,13 +859,9 @@ def figure20(table, data=None):
     (studies/folds.py, pseudo-arclength continuation): (a) L_c and (b) the tip
     curvature C_xy against Ca, the dataset's states (markers) and the traced
     branch on each mesh (lines), its fold Ca* marked."""
-    from .dataset import data_dir
-
     try:
-        import pandas as pd
-        folds = pd.read_parquet(data_dir(data) / "folds.parquet")
-        points = pd.read_parquet(data_dir(data) / "folds_branch.parquet")
-    except (FileNotFoundError, OSError):
+        folds, points = load_folds(data)
+    except DatasetError:
         return _no_data("no fold study in the dataset (make folds)")
     fig, axs = plt.subplots(1, 2, figsize=(11, 4.2))
     r = select_branch(table, "neo-hookean", 0.0)

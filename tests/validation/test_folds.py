@@ -1,20 +1,19 @@
 """The committed fold study (data/folds.parquet, `make folds`, studies/folds.py):
 the neo-Hookean branch ends in a fold, located on several meshes."""
 import numpy as np
-import pandas as pd
 import pytest
 
 import capscale
 from capscale.analysis.measure import measure
-from capscale.dataset import data_dir, load_table, select_branch
+from capscale.dataset import DatasetError, data_dir, load_folds, load_table, select_branch
 
 
 @pytest.fixture(scope="module")
 def folds():
-    f = data_dir() / "folds.parquet"
-    if not f.is_file():
-        pytest.skip("no fold study (make folds)")
-    return pd.read_parquet(f), pd.read_parquet(data_dir() / "folds_branch.parquet")
+    try:
+        return load_folds()
+    except DatasetError as exc:
+        pytest.skip(str(exc))
 
 
 def test_the_neo_hookean_branch_turns_back_at_the_same_ca_on_every_mesh(folds):

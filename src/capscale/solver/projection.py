@@ -173,8 +173,10 @@ def _is_free(u, g):
 
 
 @njit(cache=True, inline="always")
-def _gauss_newton_step(g1, g2, a11, a12, a22, free1, free2):
-    """The Gauss-Newton step on the free coordinates (0 on the held ones)."""
+def _model_step(g1, g2, a11, a12, a22, free1, free2):
+    """The minimiser of the quadratic model with gradient (g1, g2) and matrix
+    (a11, a12, a22) -- Gauss-Newton's or the exact Hessian -- on the free
+    coordinates (0 on the held ones)."""
     ds = 0.0
     dt = 0.0
     if free1 and free2:
@@ -206,7 +208,7 @@ def _newton_step(m, free1, free2):
         pd = h22 > 0.0
     if not pd:
         h11, h12, h22 = m[3], m[4], m[5]
-    ds, dt = _gauss_newton_step(m[1], m[2], h11, h12, h22, free1, free2)
+    ds, dt = _model_step(m[1], m[2], h11, h12, h22, free1, free2)
     return ds, dt, h11, h12, h22
 
 
@@ -277,11 +279,11 @@ def _descend(Fe, xn, bw, p, s, t, newton):
                 ds, dt, h11, h12, h22 = _newton_step(m, not out1, not out2)
         else:
             h11, h12, h22 = m[3], m[4], m[5]
-            ds, dt = _gauss_newton_step(m[1], m[2], h11, h12, h22, free1, free2)
+            ds, dt = _model_step(m[1], m[2], h11, h12, h22, free1, free2)
         es, et, done = _line_search(Fe, xn, bw, p, s, t, ds, dt, m, h11, h12, h22, mn, lx,
                                     ly, v, newton)
         if es == 0.0 and et == 0.0 and free1 and free2 and (abs(s) == 1.0 or abs(t) == 1.0):
-            ds, dt = _gauss_newton_step(m[1], m[2], m[3], m[4], m[5], abs(s) != 1.0,
+            ds, dt = _model_step(m[1], m[2], m[3], m[4], m[5], abs(s) != 1.0,
                                         abs(t) != 1.0)
             es, et, done = _line_search(Fe, xn, bw, p, s, t, ds, dt, m, m[3], m[4], m[5], mn,
                                         lx, ly, v, newton)
