@@ -2,9 +2,13 @@
 PY      ?= python3
 VENV    ?= .venv
 BIN     := $(VENV)/bin
+# the data folder every target reads and writes (data/next: the regeneration on numerics 0.3)
+DATA    ?= data
+DATA_ABS := $(abspath $(DATA))
+export CAPSCALE_DATA := $(DATA_ABS)
 STAMP   := $(VENV)/.installed
 
-.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-hard convergence-orders convergence-tip reach-table branch-ends mesh-options quadrature startup folds stability whole-surface figures book clean
+.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data data-next convergence-next table convergence convergence-hard convergence-orders convergence-tip reach-table branch-ends mesh-options quadrature startup folds stability whole-surface figures book clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -39,7 +43,7 @@ reach: $(STAMP)
 
 ## tip-resolution: which discretisation knob resolves the pointed edges (exploration;
 ## STATE and RESOLUTIONS as make variables)
-STATE ?= data/states/skalak_C1/Ca_3.00000.npz
+STATE ?= $(DATA)/states/skalak_C1/Ca_3.00000.npz
 RESOLUTIONS ?= 14,1,8 14,1,12 14,2,8 18,1,12
 tip-resolution: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python experiments/tip_resolution.py $(STATE) \
@@ -75,16 +79,24 @@ bench-evolve: $(STAMP)
 ## resumable: finished states are kept), the tables, the convergence table and the
 ## quadrature study (each made only if missing: remove them when the dataset changed)
 data: $(STAMP)
-	$(BIN)/capscale sweep data/sweep.toml --out data/states --progress
-	$(BIN)/capscale sweep data/synthetic.toml --out data/synthetic --progress
-	$(BIN)/capscale sweep data/small_deformation.toml --out data/small --progress
+	$(BIN)/capscale sweep data/sweep.toml --out $(DATA)/states --progress
+	$(BIN)/capscale sweep data/synthetic.toml --out $(DATA)/synthetic --progress
+	$(BIN)/capscale sweep data/small_deformation.toml --out $(DATA)/small --progress
 	$(MAKE) table
-	test -f data/convergence.parquet || $(MAKE) convergence
+	test -f $(DATA)/convergence.parquet || $(MAKE) convergence
 	$(MAKE) convergence-hard
-	test -f data/convergence_orders.parquet || $(MAKE) convergence-orders
-	test -f data/quadrature.json || $(MAKE) quadrature
-	test -f data/branch_ends.parquet || $(MAKE) branch-ends
-	test -f data/mesh_options.parquet || $(MAKE) mesh-options
+	test -f $(DATA)/convergence_orders.parquet || $(MAKE) convergence-orders
+	test -f $(DATA)/quadrature.json || $(MAKE) quadrature
+	test -f $(DATA)/branch_ends.parquet || $(MAKE) branch-ends
+	test -f $(DATA)/mesh_options.parquet || $(MAKE) mesh-options
+
+## data-next: the regeneration on the candidate numerics 0.3 (solver/numerics.py) into
+## data/next, a session at a time (issue 10): `make data` with CAPSCALE_NUMERICS=0.3 and
+## DATA=data/next (resumable: finished states are kept). Any other target runs on it the same
+## way, e.g. `CAPSCALE_NUMERICS=0.3 make convergence DATA=data/next`. data/next replaces data
+## when it is complete and 0.3 becomes the default.
+data-next: $(STAMP)
+	CAPSCALE_NUMERICS=0.3 $(MAKE) data DATA=data/next
 
 ## convergence: every state of the paper's branches in the dataset (C = 0.1, 0.5, 1, 5, NH) and
 ## of the C <= 0 branches (C = 0, -0.25)
@@ -92,16 +104,23 @@ data: $(STAMP)
 ## from the dataset's state; resumable (states already in the table are skipped: remove the
 ## table after `make data` changed the dataset)
 CONV_BRANCHES := skalak_C0.1 skalak_C0.5 skalak_C1 skalak_C5 neo-hookean skalak_C0 skalak_C-0.25
+# the finer discretisation: order 12, tip elements of half the size, polar order 30 (and on
+# numerics 0.3 also the rim graded twice as far: rim_resolve 4, up to three strips)
+ifeq ($(CAPSCALE_NUMERICS),0.3)
+CONV_FINE := auto:12,0.5,30,rim=3,rim_resolve=4
+else
+CONV_FINE := auto:12,0.5,30
+endif
 convergence: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python studies/convergence_dataset.py --branches $(CONV_BRANCHES) \
-	    --fine auto:12,0.5,30 --jobs 2 --parquet data/convergence.parquet
+	    --fine $(CONV_FINE) --jobs 2 --parquet $(DATA)/convergence.parquet
 
 ## convergence-hard: six states of each hard branch (C = 30 ... 1000, the first and the last
 ## among them) re-solved two orders higher (auto:12; auto:16 for C = 1000, which is on order
 ## 14), with tip elements of half the size and polar order 30, on the branches' own projection
 ## and preconditioner (studies/convergence_dataset.py; resumable)
 HARD_SETTINGS := --options precond_extension=0 slow_newton=0.5 --label fine --sample 6 \
-	--jobs 2 --parquet data/convergence_hard.parquet
+	--jobs 2 --parquet $(DATA)/convergence_hard.parquet
 convergence-hard: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python studies/convergence_dataset.py \
 	    --branches skalak_C30 skalak_C100 skalak_C300 \
@@ -114,8 +133,8 @@ convergence-hard: $(STAMP)
 ## solved to max|u| <= 1e-9 G a (at the default 1e-6 the solver's tolerance hides the changes)
 convergence-orders: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python studies/convergence_study.py --C 1 --Ca 0.5 1 2 \
-	    --resolutions auto:8 auto auto:12 auto:14 --from-states data/states/skalak_C1 \
-	    --tol 1e-9 --parquet data/convergence_orders.parquet
+	    --resolutions auto:8 auto auto:12 auto:14 --from-states $(DATA)/states/skalak_C1 \
+	    --tol 1e-9 --parquet $(DATA)/convergence_orders.parquet
 
 ## convergence-tip: the tip-layer policy ('auto': rings chosen from the tip curvature, order 10)
 ## against a finer one (order 12, tip elements of half the size, polar order 30) along the
@@ -128,10 +147,10 @@ TIP_RUNS := "skalak 5 auto 3 3.5 4 4.5 5 5.5 6 6.5 7 7.5 8 8.5" \
             "skalak 1 auto 3 3.5 4 4.5 5" \
             "skalak 1 auto:12,0.5,30 3 3.5 4 4.5 5"
 convergence-tip: $(STAMP)
-	rm -f data/convergence_tip.parquet
+	rm -f $(DATA)/convergence_tip.parquet
 	for e in $(TIP_RUNS); do set -- $$e; law=$$1; C=$$2; res=$$3; shift 3; \
 	    NUMBA_NUM_THREADS=1 $(BIN)/python studies/tip_convergence.py --law $$law --C $$C \
-	        --Ca $$@ --resolution $$res --parquet data/convergence_tip.parquet || exit 1; done
+	        --Ca $$@ --resolution $$res --parquet $(DATA)/convergence_tip.parquet || exit 1; done
 
 ## reach-table: the branches C = 0.5, 1 and 5 continued on the tip policy beyond the dataset's grid
 ## to Ca = 10 in steps of 0.5 (secant predictor), from the dataset's last state; a failure ends a
@@ -141,10 +160,10 @@ REACH_RUNS := "5 6 6.5 7 7.5 8 8.5 9 9.5 10" "1 6 6.5 7 7.5 8 8.5 9 9.5 10" \
 reach-table: $(STAMP)
 	printf '%s\n' $(REACH_RUNS) | xargs -P 2 -I{} sh -c 'set -- {}; C=$$1; shift; \
 	    NUMBA_NUM_THREADS=1 $(BIN)/python studies/tip_convergence.py --C $$C --Ca $$@ \
-	        --resolution auto --parquet data/reach_C$$C.parquet'
-	$(BIN)/python -c "import glob, pandas as pd; fs = sorted(glob.glob('data/reach_C*.parquet')); \
-	    pd.concat([pd.read_parquet(f) for f in fs]).to_parquet('data/reach.parquet', index=False)"
-	rm -f data/reach_C*.parquet
+	        --resolution auto --parquet $(DATA)/reach_C$$C.parquet'
+	$(BIN)/python -c "import glob, pandas as pd; fs = sorted(glob.glob('$(DATA)/reach_C*.parquet')); \
+	    pd.concat([pd.read_parquet(f) for f in fs]).to_parquet('$(DATA)/reach.parquet', index=False)"
+	rm -f $(DATA)/reach_C*.parquet
 
 ## branch-ends: where the C = -0.25 branch ends, at the dataset's resolution and a finer one
 ## (order 12, tip elements of half the size, polar order 30): continuation in Ca from a
@@ -157,7 +176,7 @@ branch-ends: $(STAMP)
 	for e in $(END_RUNS); do set -- $$e; \
 	    NUMBA_NUM_THREADS=1 $(BIN)/python studies/branch_end.py --branch $$1 --step $$2 \
 	        --min-step $$3 --from-Ca $$4 --resolutions auto auto:12,0.5,30 \
-	        --parquet data/branch_ends.parquet || exit 1; done
+	        --parquet $(DATA)/branch_ends.parquet || exit 1; done
 
 ## mesh-options: which refinement removes the error of the smooth parts (issue 10): the
 ## dataset's policy, order 12, and order 10 with strips graded towards the rim (1 or 2), each
@@ -167,16 +186,16 @@ MESH_STATES := skalak_C0.1/Ca_1.50000 skalak_C0/Ca_0.75000 neo-hookean/Ca_0.4000
     skalak_C0.1/Ca_2.87500 skalak_C1/Ca_6.00000
 mesh-options: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python studies/mesh_options.py \
-	    --states $(foreach s,$(MESH_STATES),data/states/$(s).npz) \
+	    --states $(foreach s,$(MESH_STATES),$(DATA)/states/$(s).npz) \
 	    --options auto auto:12 auto:10,rim=1 auto:10,rim=2,q_layered=40,aniso_rim=0 \
-	    --reference auto:12,0.5,40,rim=2,aniso_rim=0 --jobs 2 --parquet data/mesh_options.parquet
+	    --reference auto:12,0.5,40,rim=2,aniso_rim=0 --jobs 2 --parquet $(DATA)/mesh_options.parquet
 
 ## quadrature: accuracy of the single-layer quadrature on the extreme states
 quadrature: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python studies/quadrature_study.py --resolve q40-aniso-wide \
 	    --resolve-states skalak_C5/Ca_6.00000.npz skalak_C1/Ca_6.00000.npz \
 	    skalak_C0.1/Ca_2.87500.npz \
-	    --json data/quadrature.json
+	    --json $(DATA)/quadrature.json
 
 ## startup: start-up from the rest sphere (issue 15, item 3): for each case the Newton
 ## solve, evolve until max|dx/dt| <= 1e-7 G a (at most 500/G) and the rightmost eigenvalues,
@@ -186,7 +205,7 @@ STARTUP_CASES := skalak:1:0.25 skalak:1:0.5 skalak:1:1 skalak:5:0.5 skalak:5:2 \
     neo-hookean:0:0.2 skalak:1:2 skalak:0.1:1 neo-hookean:0:0.4
 startup: $(STAMP)
 	cd studies && NUMBA_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 ../$(BIN)/python startup.py \
-	    --resolution 6 --cases $(STARTUP_CASES) --parquet ../data/startup.parquet
+	    --resolution 6 --cases $(STARTUP_CASES) --parquet $(DATA_ABS)/startup.parquet
 
 ## folds: where the neo-Hookean branch ends: pseudo-arclength continuation through its fold
 ## (issue 15, item 1) on the dataset's mesh at Ca = 0.4 (order 10, two tip rings), on the same
@@ -196,16 +215,16 @@ startup: $(STAMP)
 FOLD_MESHES := 10,1,4,1,2,0.2 12,1,4,1,2,0.2 10,1,4,1,3,0.2
 folds: $(STAMP)
 	cd studies && NUMBA_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 ../$(BIN)/python folds.py \
-	    --law neo-hookean --start-Ca 0.35 --from ../data/states/neo-hookean/Ca_0.35000.npz \
-	    --resolutions $(FOLD_MESHES) --ds 0.1 --parquet ../data/folds.parquet --states ../data/folds
+	    --law neo-hookean --start-Ca 0.35 --from $(DATA_ABS)/states/neo-hookean/Ca_0.35000.npz \
+	    --resolutions $(FOLD_MESHES) --ds 0.1 --parquet $(DATA_ABS)/folds.parquet --states $(DATA_ABS)/folds
 
 ## table: measure the committed states into data/steady_states.parquet (with the growth
 ## rates of data/stability.parquet merged in when it exists)
 table: $(STAMP)
-	$(BIN)/capscale table data/states --out data/steady_states.parquet --failures data/failures.csv \
-	    $$(test -f data/stability.parquet && echo --stability data/stability.parquet)
-	$(BIN)/capscale table data/synthetic --out data/synthetic.parquet
-	$(BIN)/capscale table data/small --out data/small_deformation.parquet
+	$(BIN)/capscale table $(DATA)/states --out $(DATA)/steady_states.parquet --failures $(DATA)/failures.csv \
+	    $$(test -f $(DATA)/stability.parquet && echo --stability $(DATA)/stability.parquet)
+	$(BIN)/capscale table $(DATA)/synthetic --out $(DATA)/synthetic.parquet
+	$(BIN)/capscale table $(DATA)/small --out $(DATA)/small_deformation.parquet
 
 ## whole-surface: the check without symmetry, at low order: the rightmost eigenvalues on
 ## the closed surface with their symmetry classes, beside the octant's
@@ -215,16 +234,16 @@ table: $(STAMP)
 WHOLE_CASES := skalak:1:0.05 skalak:1:1 skalak:0.1:1
 whole-surface: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python studies/whole_surface.py --order 4 --cases $(WHOLE_CASES) \
-	    --k 12 --parquet data/whole_surface.parquet
+	    --k 12 --parquet $(DATA)/whole_surface.parquet
 	NUMBA_NUM_THREADS=1 $(BIN)/python studies/whole_surface.py --order 6 --cases $(WHOLE_CASES) \
-	    --k 12 --parquet data/whole_surface.parquet
+	    --k 12 --parquet $(DATA)/whole_surface.parquet
 
 ## stability: the rightmost octant-symmetric eigenvalues of every STABILITY_EVERY-th state
 ## of each branch (and its last) -> data/stability.parquet (resumable), modes as VTK in
 ## build/modes/, then the table again with the growth rates (solver/stability.py; hours)
 STABILITY_EVERY := 4
 stability: $(STAMP)
-	$(BIN)/capscale stability data/states --out data/stability.parquet --k 4 \
+	$(BIN)/capscale stability $(DATA)/states --out $(DATA)/stability.parquet --k 4 \
 	    --every $(STABILITY_EVERY) --jobs 2 --vtk-dir build/modes --progress
 	$(MAKE) table
 

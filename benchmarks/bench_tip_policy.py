@@ -13,7 +13,10 @@ fixed mesh (14,1,8) and on the tip-layer policy ('auto', the default since
 * flat: C = 0.1, Ca 1.5 -> 1.625 from the Ca = 1.5 state alone (a lamellar
   capsule with a sharp rim: the case the rim strips are for).
 
-Medians over --repeats; every case prints wall time, Newton and GMRES
+``--options slow_newton=0.5 precond_extension=0`` passes solver options to
+every timed solve (the candidate default of numerics 0.3 is
+``--resolutions auto:10,rim=2,rim_resolve=8,aniso_layered=2,near_layered=1,projection=newton``
+with those options).  Medians over --repeats; every case prints wall time, Newton and GMRES
 iterations, the mesh it ended on, and one operator assembly's GLL pair
 interactions per second on that mesh.
 """
@@ -32,8 +35,12 @@ from capscale.solver.stokes import plan_single_layer, single_layer_matrix
 STATES = data_dir() / "states"
 
 
+OPTIONS: dict = {}   # SolverOptions fields for every timed solve (--options)
+
+
 def timed(repeats, *args, **kw):
     """capscale.solve(*args, **kw), timed ``repeats`` times."""
+    kw = {**OPTIONS, **kw}
     runs = []
     for _ in range(repeats):
         t = time.perf_counter()
@@ -47,10 +54,10 @@ def timed(repeats, *args, **kw):
 
 
 def pair_rate(st):
-    """GLL far-field pair interactions per second of one assembly (the special
-    pairs excluded from the count, not from the time)."""
-    prob = Problem.make(st.law, st.C, st.Ca, st.resolution)
-    plan = plan_single_layer(prob.mesh, st.x)
+    """GLL far-field pair interactions per second of one assembly on the state's
+    own rule (the special pairs excluded from the count, not from the time)."""
+    prob = Problem.make(st.law, st.C, st.Ca, st.resolution, st.quadrature)
+    plan = plan_single_layer(prob.mesh, st.x, prob.rule)
     single_layer_matrix(prob.mesh, st.x, plan)
     t = time.perf_counter()
     single_layer_matrix(prob.mesh, st.x, plan)
@@ -66,8 +73,13 @@ def main():
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--resolutions", nargs="+", default=["14,1,8", "auto"])
     ap.add_argument("--cases", nargs="+", default=["step", "sphere", "end", "flat"])
+    ap.add_argument("--options", nargs="*", default=[], metavar="KEY=VALUE",
+                    help="SolverOptions fields for the timed solves (slow_newton=0.5 ...)")
     ap.add_argument("--json", default=None)
     a = ap.parse_args()
+    for item in a.options:
+        key, _, value = item.partition("=")
+        OPTIONS[key] = float(value)
     out = {}
     c1 = capscale.load(STATES / "skalak_C1" / "Ca_1.00000.npz")
     c5 = capscale.load(STATES / "skalak_C5" / "Ca_4.75000.npz")

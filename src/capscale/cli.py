@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 from . import __version__
+from .solver.numerics import NUMERICS
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_NOT_IDENTIFIABLE = 0, 1, 2, 3
 EPILOG = """exit codes: 0 ok; 1 a solve failed (no steady state found); 2 bad input
@@ -415,7 +416,8 @@ def _add_progress(p, help_text: str | None = None):
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="capscale", description=__doc__, epilog=EPILOG,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--version", action="version", version=f"capscale {__version__}")
+    p.add_argument("--version", action="version",
+                   version=f"capscale {__version__} (numerics {NUMERICS})")
     sub = p.add_subparsers(dest="command", required=True)
 
     s = sub.add_parser("solve", help="find a steady state")

@@ -50,6 +50,7 @@ from .solver.adaptive import DEFAULT_RESOLUTION, TipPolicy, is_policy
 from .solver.geometry import Resolution
 from .solver.laws import check_law, exact_label, get_law, same_branch
 from .solver.newton import SolverOptions
+from .solver.numerics import NUMERICS
 from .solver.steady import CONTINUATIONS
 
 SOLVER_OPTIONS = SolverOptions.names()
@@ -518,7 +519,7 @@ def _run_sweep_locked(branches, out, jobs, scheduler, retry_failed, progress, po
     old = _read_json(log, {})
     runs = old.get("runs", [old] if old else [])
     runs.append(dict(
-        version=__version__, started=time.strftime("%Y-%m-%dT%H:%M:%S"),
+        version=__version__, numerics=NUMERICS, started=time.strftime("%Y-%m-%dT%H:%M:%S"),
         command=" ".join(sys.argv),
         branches=[dict(name=b.name, law=b.law, C=b.C, Ca=list(b.Ca),
                        resolution=resolution_record(b.resolution), options=b.options,

@@ -32,6 +32,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .geometry import OctantMesh, Resolution
+from .numerics import policy_default
 from .quadrature import PROJECTIONS
 
 # the discretisation of solve(), the CLI and sweeps unless told otherwise (since 0.2.0)
@@ -57,7 +58,9 @@ class TipPolicy:
     measured on the long ends (studies/quadrature_study.py): with
     ``aniso_layered=2``, ``near_layered=1`` and the active-set projection the
     largest nodal single-layer error at C = 1, Ca = 6 falls from 6.5e-4 to
-    about 1e-5 G a."""
+    about 1e-5 G a.  The defaults of the five fields that differ between
+    numerics sets (rim, rim_resolve, aniso_layered, near_layered, projection)
+    come from ``$CAPSCALE_NUMERICS`` (solver/numerics.py)."""
 
     order: int = 10
     tip: float = 4.0
@@ -65,14 +68,14 @@ class TipPolicy:
     resolve: float = 1.0
     max_layers: int = 8
     q_layered: int = 25
-    rim: int = 0
+    rim: int = policy_default("rim", 0)
     rim_ratio: float = 0.25
-    rim_resolve: float = 0.0
+    rim_resolve: float = policy_default("rim_resolve", 0.0)
     q_rim: int = 25
     aniso_rim: float = 4.0
-    aniso_layered: float = 0.0
-    near_layered: float = 0.0
-    projection: str = "gauss-newton"
+    aniso_layered: float = policy_default("aniso_layered", 0.0)
+    near_layered: float = policy_default("near_layered", 0.0)
+    projection: str = policy_default("projection", "gauss-newton")
 
     def __post_init__(self):
         # validates the fields

@@ -23,6 +23,7 @@ import scipy.linalg as sla
 import scipy.sparse.linalg as spla
 
 from .._names import closest_name
+from .numerics import option_default
 from .problem import EXTENSION, V0, Problem
 from .quadrature import JACOBIAN_RULE
 from .stokes import plan_single_layer, single_layer_apply, single_layer_matrix
@@ -90,7 +91,8 @@ class SolverOptions:
     discretisation's volume leak) may be MULTIPLIER_FACTOR times
     max(tol, ``leak_tol``, MULTIPLIER_FLOOR) in units G a: ``leak_tol`` > tol
     lets a state be solved far below the tolerance its mesh's leak was
-    accepted at (0: tol alone)."""
+    accepted at (0: tol alone).  The defaults of ``slow_newton`` and
+    ``precond_extension`` come from ``$CAPSCALE_NUMERICS`` (solver/numerics.py)."""
 
     tol: float = 1e-6
     vol_tol: float = 1e-6
@@ -100,8 +102,8 @@ class SolverOptions:
     prestretch: float = 1.1
     direct_ca: float = 0.02
     min_step_fraction: float = 1.0 / 64.0
-    slow_newton: float = 0.0
-    precond_extension: float = 1.0
+    slow_newton: float = option_default("slow_newton", 0.0)
+    precond_extension: float = option_default("precond_extension", 1.0)
     leak_tol: float = 0.0
 
     # (low, high) of each field, both inclusive

@@ -1,0 +1,63 @@
+"""Named sets of numerical defaults ("numerics"), chosen by ``$CAPSCALE_NUMERICS``.
+
+A numerics set fixes the defaults that decide the discretisation and the
+Newton path: fields of the tip policy (:class:`~capscale.solver.adaptive.TipPolicy`,
+what ``resolution="auto"`` means) and of the solver options
+(:class:`~capscale.solver.newton.SolverOptions`).  Everything stated
+explicitly (``"auto:10,rim=0"``, ``solve(..., slow_newton=0)``, a sweep
+file's keys) wins over the set.
+
+* ``"0.2"``: the package default, the numerics of the committed dataset.
+* ``"0.3"``: the candidate of issue 10, on which the dataset is being
+  regenerated into ``data/next`` (``make data-next``): rim strips chosen from
+  the rim curvature (up to two, ``rim_resolve`` 8), the layered rule on two
+  or more tip rings (anisotropic angular pieces 2, near band 1 element
+  diameter), the Newton closest point, the exact shape derivative once Newton
+  slows (``slow_newton`` 0.5) and the preconditioner without its Ca E term
+  (``precond_extension`` 0).  What each buys is measured in
+  ``data/mesh_options.parquet``, ``data/quadrature.json`` and README.
+
+The variable is read once, when capscale is imported (a sweep's worker
+processes inherit it); an unknown name is an error at import.
+"""
+from __future__ import annotations
+
+import os
+
+PRESETS = {
+    "0.2": dict(policy={}, options={}),
+    "0.3": dict(policy=dict(rim=2, rim_resolve=8.0, aniso_layered=2.0, near_layered=1.0,
+                            projection="newton"),
+                options=dict(slow_newton=0.5, precond_extension=0.0)),
+}
+DEFAULT_NUMERICS = "0.2"
+ENV = "CAPSCALE_NUMERICS"
+
+
+class NumericsError(ValueError):
+    """An unknown numerics name."""
+
+
+def selected(environ=None) -> str:
+    """The numerics set named by ``$CAPSCALE_NUMERICS`` (default
+    :data:`DEFAULT_NUMERICS`)."""
+    env = os.environ if environ is None else environ
+    name = env.get(ENV, "").strip() or DEFAULT_NUMERICS
+    if name not in PRESETS:
+        raise NumericsError(f"{ENV}={name!r} is not a numerics set; one of "
+                            f"{', '.join(PRESETS)}")
+    return name
+
+
+NUMERICS = selected()
+
+
+def policy_default(field: str, value):
+    """The tip policy's default of ``field`` under the selected set (``value``
+    when the set does not change it)."""
+    return PRESETS[NUMERICS]["policy"].get(field, value)
+
+
+def option_default(field: str, value):
+    """The solver options' default of ``field`` under the selected set."""
+    return PRESETS[NUMERICS]["options"].get(field, value)
