@@ -63,11 +63,11 @@ def test_the_candidate_set_changes_only_its_fields_and_explicit_settings_win():
     assert cand["fixed"]["order"] == 12 and cand["fixed"]["q_layered"] == 30
     assert cand["fixed"]["rim"] == 0 and cand["fixed"]["projection"] == "newton"
     # the committed sweep file on 0.3: its default branches take the candidate policy,
-    # a branch's own resolution string keeps its fields (C = 1000 on order 14, active-set)
+    # a branch's own resolution string keeps its fields (C = 1000 on order 14)
     assert cand["c1"] == cand["auto"] and base["c1"] == base["auto"]
     assert cand["c1_options"].get("slow_newton") is None   # the file sets none: the default
-    assert cand["c1000"]["order"] == 14 and cand["c1000"]["projection"] == "active-set"
-    assert cand["c1000"]["rim_resolve"] == 8.0
+    assert cand["c1000"] == dict(cand["auto"], order=14)
+    assert base["c1000"] == dict(base["auto"], order=14, projection="newton")
 
 
 def test_an_unknown_set_is_refused_with_the_names():
