@@ -8,7 +8,7 @@ DATA_ABS := $(abspath $(DATA))
 export CAPSCALE_DATA := $(DATA_ABS)
 STAMP   := $(VENV)/.installed
 
-.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data data-next convergence-next table convergence convergence-hard convergence-orders convergence-tip reach-table branch-ends mesh-options quadrature startup folds stability whole-surface figures book clean
+.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data data-next table convergence convergence-hard convergence-orders convergence-tip reach-table branch-ends mesh-options quadrature startup folds stability whole-surface figures book clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)

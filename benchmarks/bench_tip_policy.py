@@ -29,6 +29,7 @@ import time
 
 import capscale
 from capscale.dataset import data_dir
+from capscale.solver.newton import SolverOptions
 from capscale.solver.steady import Problem
 from capscale.solver.stokes import plan_single_layer, single_layer_matrix
 
@@ -80,6 +81,7 @@ def main():
     for item in a.options:
         key, _, value = item.partition("=")
         OPTIONS[key] = float(value)
+    SolverOptions.from_mapping(OPTIONS)   # a bad key or value fails now, not after the first runs
     out = {}
     c1 = capscale.load(STATES / "skalak_C1" / "Ca_1.00000.npz")
     c5 = capscale.load(STATES / "skalak_C5" / "Ca_4.75000.npz")

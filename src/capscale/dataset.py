@@ -85,32 +85,31 @@ def select_branch(table, law: str, C: float | None = None):
     return table[sel].sort_values("Ca")
 
 
+def _load_study(path, names, what: str, target: str):
+    """The tables ``names`` of one committed study, read together; a missing
+    one is a DatasetError that names the make target that writes it."""
+    import pandas as pd
+
+    files = [data_dir(path) / n for n in names]
+    for f in files:
+        if not f.is_file():
+            raise DatasetError(f"{f}: no {what} (run `make {target}`)")
+    return tuple(pd.read_parquet(f) for f in files)
+
+
 def load_startup(path=None):
     """The start-up study (studies/startup.py, ``make startup``): a table with
     one row per case (law, C, Ca, settling times, tail rate, rightmost
     eigenvalue, costs) and the time series of every case (Gt, D, residual, ...)."""
-    import pandas as pd
-
-    cases = data_dir(path) / "startup.parquet"
-    series = data_dir(path) / "startup_series.parquet"
-    for f in (cases, series):
-        if not f.is_file():
-            raise DatasetError(f"{f}: no start-up study (run `make startup`)")
-    return pd.read_parquet(cases), pd.read_parquet(series)
+    return _load_study(path, ("startup.parquet", "startup_series.parquet"), "start-up study",
+                       "startup")
 
 
 def load_folds(path=None):
     """The fold study (studies/folds.py, ``make folds``): one row per mesh
     (Ca*, its error, the measurements nearest the fold) and the traced points
     of every mesh (s, Ca, dCa/ds, Lc, ...)."""
-    import pandas as pd
-
-    folds = data_dir(path) / "folds.parquet"
-    points = data_dir(path) / "folds_branch.parquet"
-    for f in (folds, points):
-        if not f.is_file():
-            raise DatasetError(f"{f}: no fold study (run `make folds`)")
-    return pd.read_parquet(folds), pd.read_parquet(points)
+    return _load_study(path, ("folds.parquet", "folds_branch.parquet"), "fold study", "folds")
 
 
 def state_of(table, law: str, C: float, Ca: float | None = None, path=None):
