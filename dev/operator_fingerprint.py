@@ -23,6 +23,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 STATES = ("data/states/skalak_C1/Ca_1.00000.npz", "data/states/skalak_C5/Ca_5.25000.npz",
           "data/states/neo-hookean/Ca_0.40000.npz")
+# states of the next numerics (their own quadrature rules: metric pieces,
+# layered polar order, Newton projection), fingerprinted when present
+NEXT_STATES = ("data/next/states/skalak_C5/Ca_5.00000.npz",
+               "data/next/states/skalak_C0.1/Ca_2.00000.npz")
 
 
 def fingerprint(path) -> dict:
@@ -32,7 +36,7 @@ def fingerprint(path) -> dict:
     from capscale.solver.surface import membrane_stiffness
 
     st = State.load(path)
-    prob = Problem.make(st.law, st.C, st.Ca, st.resolution)
+    prob = Problem.make(st.law, st.C, st.Ca, st.resolution, st.quadrature)
     x = st.x
     plan = prob.plan(x)
     try:
@@ -68,13 +72,14 @@ def main(argv=None) -> int:
     g = ap.add_mutually_exclusive_group(required=True)
     g.add_argument("--save", help="write the fingerprint (npz)")
     g.add_argument("--compare", help="compare with a saved fingerprint")
-    ap.add_argument("--states", nargs="+", default=list(STATES))
+    ap.add_argument("--states", nargs="+",
+                    default=list(STATES) + [s for s in NEXT_STATES if (ROOT / s).exists()])
     ap.add_argument("--no-solves", action="store_true", help="operators only")
     args = ap.parse_args(argv)
     out = {} if args.no_solves else solves()
     for s in args.states:
         for k, v in fingerprint(ROOT / s).items():
-            out[f"{Path(s).parent.name}/{Path(s).stem}/{k}"] = v
+            out[f"{Path(s).with_suffix('').as_posix()}/{k}"] = v
     if args.save:
         np.savez_compressed(args.save, **out)
         print(f"{len(out)} arrays -> {args.save}")

@@ -264,89 +264,171 @@ def _stage1(Fs, lfix, G):
             G[i] += wk * Fs[k, i]
 
 
+# angular nodes handled together by the ray blocks (work arrays are sized by it)
+RAY_CHUNK = 32
+
+
 @njit(cache=True, inline="always")
-def _node_fields(G, lvar, nf, v):
-    """v[:nf] = fields at one angular node (G interpolated with lvar); returns
-    the area element |t_xi x t_eta| (fields 3:9)."""
-    for f in range(nf):
-        v[f] = 0.0
-    for m in range(lvar.shape[0]):
-        wm = lvar[m]
+def ray_work(n):
+    """Work array of the ray blocks for n nodes per direction."""
+    return np.empty(RAY_CHUNK * (2 * n + 12 + 6 + 1))
+
+
+@njit(cache=True, inline="always")
+def _work_views(W, n):
+    """(LT, L2, VT, ST, s) views of the work array of :func:`ray_work`."""
+    a = RAY_CHUNK * n
+    LT = W[:a]
+    L2 = W[a:2 * a]
+    VT = W[2 * a:2 * a + 12 * RAY_CHUNK]
+    ST = W[2 * a + 12 * RAY_CHUNK:2 * a + 18 * RAY_CHUNK]
+    sb = W[2 * a + 18 * RAY_CHUNK:2 * a + 19 * RAY_CHUNK]
+    return LT, L2, VT, ST, sb
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _angular_lagrange(xn, bw, other0, u, vs, i0, k, LT, L2, s):
+    """Lagrange weights of the varying direction at the k angular nodes
+    i0:i0+k of one ray coordinate u, node-major (LT[m k + j]) and angle-major
+    (L2[j n + m]): the barycentric formula of ``spectral.lagrange_weights``
+    with the angles in the inner loop (SIMD), the same operations per node."""
+    n = xn.shape[0]
+    for j in range(k):
+        s[j] = 0.0
+    for m in range(n):
+        bm = bw[m]
+        xm = xn[m]
+        for j in range(k):
+            q = bm / ((other0 + u * (vs[i0 + j] - other0)) - xm)
+            LT[m * k + j] = q
+            s[j] += q
+    for j in range(k):
+        s[j] = 1.0 / s[j]
+    for m in range(n):
+        for j in range(k):
+            LT[m * k + j] *= s[j]
+    for j in range(k):   # an angle that falls on an interpolation node
+        t = other0 + u * (vs[i0 + j] - other0)
+        for m in range(n):
+            if t == xn[m]:
+                for mm in range(n):
+                    LT[mm * k + j] = 0.0
+                LT[m * k + j] = 1.0
+                break
+    for j in range(k):
+        for m in range(n):
+            L2[j * n + m] = LT[m * k + j]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _angular_fields(G, LT, n, nf, k, VT):
+    """VT[f k + j] = field f at angular node j: G (stage 1) interpolated with
+    the node-major weights LT, angles innermost."""
+    for i in range(nf * k):
+        VT[i] = 0.0
+    for m in range(n):
         for f in range(nf):
-            v[f] += wm * G[nf * m + f]
-    c0 = v[4] * v[8] - v[5] * v[7]
-    c1 = v[5] * v[6] - v[3] * v[8]
-    c2 = v[3] * v[7] - v[4] * v[6]
+            g = G[nf * m + f]
+            for j in range(k):
+                VT[f * k + j] += LT[m * k + j] * g
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _area_element(VT, k, j):
+    """|t_xi x t_eta| at angular node j (fields 3:9 of VT)."""
+    v3 = VT[3 * k + j]
+    v4 = VT[4 * k + j]
+    v5 = VT[5 * k + j]
+    v6 = VT[6 * k + j]
+    v7 = VT[7 * k + j]
+    v8 = VT[8 * k + j]
+    c0 = v4 * v8 - v5 * v7
+    c1 = v5 * v6 - v3 * v8
+    c2 = v3 * v7 - v4 * v6
     return np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _ray_block(Fs, xn, bw, p, fixed_coord, other0, u, wu, h, vs, vw, i0, i1,
-               lfix, lvar, G, H, v, Ms):
+               lfix, G, W, H6, H, Ms):
     """All angular nodes i0:i1 at one ray coordinate u of one side.
 
     ``Fs[k, m, :]`` are the element fields (x, t_xi, t_eta) with k along the
     coordinate that is fixed on this side (the element's own array, or its
     transpose), and ``Ms[k, m, 3a+b]`` accumulates the integral in the same
     order.  Stage 1 contracts the fixed direction once for all angles
-    (G = l(fixed) . Fs); each angular node then interpolates G, evaluates the
-    Stokeslet and spreads it over the n basis functions of the varying
-    direction (H); the final outer product l(fixed) x H goes into Ms.  The
-    stage-1 and final loops run over contiguous n*9 arrays (SIMD)."""
+    (G = l(fixed) . Fs); the angular nodes, RAY_CHUNK at a time, then
+    interpolate G, evaluate the six Stokeslet components and spread them over
+    the n basis functions of the varying direction (H6); the final outer
+    product l(fixed) x H goes into Ms.  The loops run over contiguous arrays
+    (SIMD); ``W`` is the work array of :func:`ray_work`."""
     n = xn.shape[0]
     n9 = n * 9
+    LT, L2, VT, ST, sb = _work_views(W, n)
     lagrange_weights(xn, bw, fixed_coord, lfix)
     _stage1(Fs, lfix, G)
-    for i in range(n9):
-        H[i] = 0.0
-    for iv in range(i0, i1):
-        lagrange_weights(xn, bw, other0 + u * (vs[iv] - other0), lvar)
-        w = wu * vw[iv] * u * h * _node_fields(G, lvar, 9, v)
-        r0 = p[0] - v[0]
-        r1 = p[1] - v[1]
-        r2 = p[2] - v[2]
-        ir = 1.0 / np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
-        wi = w * ir
-        ir3 = wi * ir * ir
-        s00 = wi + r0 * r0 * ir3
-        s11 = wi + r1 * r1 * ir3
-        s22 = wi + r2 * r2 * ir3
-        s01 = r0 * r1 * ir3
-        s02 = r0 * r2 * ir3
-        s12 = r1 * r2 * ir3
-        for m in range(n):
-            wm = lvar[m]
-            b = 9 * m
-            H[b] += wm * s00
-            H[b + 1] += wm * s01
-            H[b + 2] += wm * s02
-            H[b + 3] += wm * s01
-            H[b + 4] += wm * s11
-            H[b + 5] += wm * s12
-            H[b + 6] += wm * s02
-            H[b + 7] += wm * s12
-            H[b + 8] += wm * s22
-    for k in range(n):
-        wk = lfix[k]
+    for i in range(6 * n):
+        H6[i] = 0.0
+    for c0 in range(i0, i1, RAY_CHUNK):
+        k = min(RAY_CHUNK, i1 - c0)
+        _angular_lagrange(xn, bw, other0, u, vs, c0, k, LT, L2, sb)
+        _angular_fields(G, LT, n, 9, k, VT)
+        for j in range(k):
+            w = wu * vw[c0 + j] * u * h * _area_element(VT, k, j)
+            r0 = p[0] - VT[j]
+            r1 = p[1] - VT[k + j]
+            r2 = p[2] - VT[2 * k + j]
+            ir = 1.0 / np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+            wi = w * ir
+            ir3 = wi * ir * ir
+            ST[j] = wi + r0 * r0 * ir3               # S_00
+            ST[k + j] = r0 * r1 * ir3                # S_01
+            ST[2 * k + j] = r0 * r2 * ir3            # S_02
+            ST[3 * k + j] = wi + r1 * r1 * ir3       # S_11
+            ST[4 * k + j] = r1 * r2 * ir3            # S_12
+            ST[5 * k + j] = wi + r2 * r2 * ir3       # S_22
+        for j in range(k):
+            for c in range(6):
+                s = ST[c * k + j]
+                for m in range(n):
+                    H6[c * n + m] += L2[j * n + m] * s
+    for m in range(n):
+        b = 9 * m
+        H[b] = H6[m]
+        H[b + 1] = H6[n + m]
+        H[b + 2] = H6[2 * n + m]
+        H[b + 3] = H6[n + m]
+        H[b + 4] = H6[3 * n + m]
+        H[b + 5] = H6[4 * n + m]
+        H[b + 6] = H6[2 * n + m]
+        H[b + 7] = H6[4 * n + m]
+        H[b + 8] = H6[5 * n + m]
+    for kk in range(n):
+        wk = lfix[kk]
         for i in range(n9):
-            Ms[k, i] += wk * H[i]
+            Ms[kk, i] += wk * H[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _ray_block_apply(Fs, xn, bw, p, fixed_coord, other0, u, wu, h, vs, vw, i0, i1,
-                     lfix, lvar, G, v, acc):
+                     lfix, G, W, acc):
     """As :func:`_ray_block`, but Fs carries the traction as fields 9:12 and
     the Stokeslet is applied to it: acc[3] += integral of S(p - x) f(x) dA."""
+    n = xn.shape[0]
+    LT, L2, VT, ST, sb = _work_views(W, n)
     lagrange_weights(xn, bw, fixed_coord, lfix)
     _stage1(Fs, lfix, G)
-    for iv in range(i0, i1):
-        lagrange_weights(xn, bw, other0 + u * (vs[iv] - other0), lvar)
-        w = wu * vw[iv] * u * h * _node_fields(G, lvar, 12, v)
-        d0, d1, d2 = _stokeslet_dot(p[0] - v[0], p[1] - v[1], p[2] - v[2], w,
-                                    v[9], v[10], v[11])
-        acc[0] += d0
-        acc[1] += d1
-        acc[2] += d2
+    for c0 in range(i0, i1, RAY_CHUNK):
+        k = min(RAY_CHUNK, i1 - c0)
+        _angular_lagrange(xn, bw, other0, u, vs, c0, k, LT, L2, sb)
+        _angular_fields(G, LT, n, 12, k, VT)
+        for j in range(k):
+            w = wu * vw[c0 + j] * u * h * _area_element(VT, k, j)
+            d0, d1, d2 = _stokeslet_dot(p[0] - VT[j], p[1] - VT[k + j], p[2] - VT[2 * k + j],
+                                        w, VT[9 * k + j], VT[10 * k + j], VT[11 * k + j])
+            acc[0] += d0
+            acc[1] += d1
+            acc[2] += d2
 
 
 @njit(cache=True)
@@ -390,10 +472,11 @@ def _polar_rule(F, FT, xn, bw, s0, t0, dist, p, gr, wr, ga, wa, M, MT, acc, appl
     qr = gr.shape[0]
     qa = ga.shape[0]
     lfix = np.empty(n)
-    lvar = np.empty(n)
     nf = F.shape[2]
     G = np.empty(n * nf)
     H = np.empty(n * 9)
+    H6 = np.empty(n * 6)
+    W = ray_work(n)
     lx = np.empty(n)
     ly = np.empty(n)
     v = np.empty(nf)
@@ -443,10 +526,10 @@ def _polar_rule(F, FT, xn, bw, s0, t0, dist, p, gr, wr, ga, wa, M, MT, acc, appl
                 u = 0.5 * (gr[iu] + 1.0)
                 if apply:
                     _ray_block_apply(Fs, xn, bw, p, fixed0 + sgn * u * h, other0, u,
-                                     0.5 * wr[iu], h, vs, vw, 0, m, lfix, lvar, G, v, acc)
+                                     0.5 * wr[iu], h, vs, vw, 0, m, lfix, G, W, acc)
                 else:
                     _ray_block(Fs, xn, bw, p, fixed0 + sgn * u * h, other0, u, 0.5 * wr[iu],
-                               h, vs, vw, 0, m, lfix, lvar, G, H, v, Ms)
+                               h, vs, vw, 0, m, lfix, G, W, H6, H, Ms)
             continue
         if fix_xi:
             _interp_fields(F, xn, bw, s0 + sgn * h, t0, lx, ly, v)
@@ -473,10 +556,10 @@ def _polar_rule(F, FT, xn, bw, s0, t0, dist, p, gr, wr, ga, wa, M, MT, acc, appl
                     du = 0.5 * wr[iu]
                 if apply:
                     _ray_block_apply(Fs, xn, bw, p, fixed0 + sgn * u * h, other0, u, du, h,
-                                     vs, vw, i0, i1, lfix, lvar, G, v, acc)
+                                     vs, vw, i0, i1, lfix, G, W, acc)
                 else:
                     _ray_block(Fs, xn, bw, p, fixed0 + sgn * u * h, other0, u, du, h,
-                               vs, vw, i0, i1, lfix, lvar, G, H, v, Ms)
+                               vs, vw, i0, i1, lfix, G, W, H6, H, Ms)
 
 
 @njit(cache=True)
