@@ -1,6 +1,6 @@
 """The rightmost eigenvalues of the kinematic Jacobian of one steady state
-(solver/stability.py): the Davidson iteration against ARPACK, on the same
-products.
+(solver/stability.py): the Davidson iteration (seeded by the cheap operator,
+and without the seed) against ARPACK, on the same products.
 
 Run single-threaded:
 ``NUMBA_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python benchmarks/bench_stability.py``.
@@ -38,17 +38,21 @@ def main(argv=None):
     leading_modes(capscale.solve(a.law, a.C, a.Ca, resolution=4), k=1)   # compile
     out = dict(law=a.law, C=a.C, Ca=a.Ca, resolution=str(st.resolution),
                n_nodes=int(st.x.shape[0]), k=a.k)
-    for method in METHODS:
+    variants = [("davidson", "davidson", True), ("davidson_unseeded", "davidson", False)] + \
+        [(m, m, True) for m in METHODS if m != "davidson"]
+    for name, method, seed in variants:
         times = []
         for _ in range(a.repeat):
             t = time.perf_counter()
-            r = leading_modes(st, k=a.k, method=method)
+            r = leading_modes(st, k=a.k, method=method, seed=seed)
             times.append(time.perf_counter() - t)
-        out.update({f"{method}_s": statistics.median(times), f"{method}_products": r.matvecs,
-                    f"{method}_residual": float(np.max(r.residuals)),
-                    f"{method}_eigenvalues": [[float(v.real), float(v.imag)]
+        out.update({f"{name}_s": statistics.median(times), f"{name}_products": r.matvecs,
+                    f"{name}_seed_products": r.seed_products,
+                    f"{name}_residual": float(np.max(r.residuals)),
+                    f"{name}_eigenvalues": [[float(v.real), float(v.imag)]
                                               for v in r.eigenvalues]})
     out["ratio_arnoldi_over_davidson"] = out["arnoldi_s"] / out["davidson_s"]
+    out["ratio_unseeded_over_seeded"] = out["davidson_unseeded_s"] / out["davidson_s"]
     report(out, a.json, digits=6, width=28)
 
 

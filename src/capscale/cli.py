@@ -186,7 +186,7 @@ def _cmd_stability(args) -> int:
                eigenvalues_im=[float(v.imag) for v in r.eigenvalues],
                growth_rate_G=r.growth_rate_G, stable=r.stable,
                eigen_residuals=[float(v) for v in r.residuals], products=r.matvecs,
-               method=args.method)
+               seed_products=r.seed_products, method=args.method)
     if args.json:
         print(_json(out))
     else:

@@ -59,6 +59,7 @@ def stability_row(path, k: int = 4, vtk=None, sigma: float | None = None,
                 eigenvalues_re=[float(v.real) for v in lam],
                 eigenvalues_im=[float(v.imag) for v in lam],
                 eigen_residual=float(np.max(r.residuals)), products=int(r.matvecs),
+                seed_products=int(r.seed_products),
                 k=int(k), sigma=np.nan if sigma is None else float(sigma), method=method,
                 seconds=time.perf_counter() - t0, version=__version__)
 

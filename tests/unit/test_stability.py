@@ -107,3 +107,67 @@ def test_davidson_and_arnoldi_agree_on_a_stressed_capsule():
     assert d.eigenvalues == pytest.approx(a.eigenvalues, rel=1e-5)
     assert d.rightmost.real > 0 and d.residuals.max() <= 1e-7
     assert d.matvecs < a.matvecs
+
+
+def test_a_start_space_close_to_the_eigenvectors_saves_products():
+    """Davidson started from the eigenvectors of a nearby matrix (1e-4
+    perturbation) converges to J's own eigenpairs in fewer products than from
+    P's; a useless start space (random vectors) still gives J's eigenpairs."""
+    J, P = _test_matrix()
+    k = 4
+    exact = np.linalg.eigvals(J)
+    want = np.sort_complex(exact[np.argsort(-exact.real)][:k])
+    rng = np.random.default_rng(11)
+    near = J * (1.0 + 1e-4 * rng.standard_normal(J.shape))
+    w, V = np.linalg.eig(near)
+    V0 = V[:, np.argsort(-w.real)[:k]]
+    plain = davidson_eigenpairs(lambda v: J @ v, P, k, tol=1e-9)
+    seeded = davidson_eigenpairs(lambda v: J @ v, P, k, tol=1e-9, start=2 * k, V0=V0)
+    junk = davidson_eigenpairs(lambda v: J @ v, P, k, tol=1e-9,
+                               V0=rng.standard_normal((J.shape[0], k)))
+    for vals, _, _, rel in (plain, seeded, junk):
+        assert rel.max() <= 1e-9
+        assert np.sort_complex(vals) == pytest.approx(want, abs=1e-7)
+    assert seeded[2] < plain[2]
+
+
+def test_seed_operator_is_close_to_the_jacobian_on_a_stressed_capsule():
+    """Order 4, Skalak C = 1, Ca = 0.3: the seed operator (cheap rule for the
+    shape derivative only) is linear and differs from J by a small part of
+    J's norm, but not by nothing: the shape derivative is not dropped (P, which
+    drops it, is much farther)."""
+    from capscale.solver.steady import solve
+    from capscale.solver.stability import seed_operator
+    from capscale.solver.stokes import single_layer_matrix
+
+    st = solve("skalak", 1.0, 0.3, resolution=4)
+    assert st.converged
+    prob = Problem.make(st.law, st.C, st.Ca, st.resolution)
+    J, kin = jacobian_operator(prob, st.x)
+    A = single_layer_matrix(prob.mesh, st.x, kin.plan)
+    Js = seed_operator(prob, st.x, kin, A)
+    P = approximate_jacobian(prob, st.x, kin, A)
+    rng = np.random.default_rng(4)
+    v, w = rng.standard_normal((2, J.shape[0]))
+    Jv, Jsv = J.matvec(v), Js.matvec(v)
+    assert np.linalg.norm(Js.matvec(v + w) - Jsv - Js.matvec(w)) < 1e-7 * np.linalg.norm(Jsv)
+    d_seed = np.linalg.norm(Jsv - Jv) / np.linalg.norm(Jv)
+    d_P = np.linalg.norm(P @ v - Jv) / np.linalg.norm(Jv)
+    assert 0.0 < d_seed < 0.2 * d_P
+
+
+def test_seeded_davidson_finds_the_same_eigenpairs_as_the_plain_one():
+    """Order 5, Skalak C = 1, Ca = 0.5: the two-stage iteration (seed operator
+    first, then the exact products from its Ritz vectors) gives the four
+    rightmost eigenvalues of J itself (residuals on the exact products), equal
+    to those of the iteration on the exact products alone."""
+    from capscale.solver.steady import solve
+
+    st = solve("skalak", 1.0, 0.5, resolution=5)
+    assert st.converged
+    plain = leading_modes(st, k=4, seed=False)
+    seeded = leading_modes(st, k=4)
+    assert seeded.seed_products > 0 and plain.seed_products == 0
+    assert seeded.residuals.max() <= 1e-7
+    assert np.sort_complex(seeded.eigenvalues) == pytest.approx(
+        np.sort_complex(plain.eigenvalues), rel=1e-6)

@@ -86,7 +86,12 @@ class Kinematics:
 
     def rate(self, x: np.ndarray) -> tuple[np.ndarray, float]:
         """(dx/dt at every node, the volume multiplier m) at the shape x."""
-        u = self.prob.velocity(x, plan=self._plan_for(x))
+        return self.closed(x, self.prob.velocity(x, plan=self._plan_for(x)))
+
+    def closed(self, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, float]:
+        """(u + m n, m): the membrane velocity u at the shape x with the
+        uniform normal velocity m that holds the volume (relaxed to V0 at the
+        rate ``volume_relaxation``)."""
         _, _, _, nrm, _ = element_geometry(self.prob.mesh, x)
         nu = nodal_normals(self.prob.mesh, nrm)
         g = volume_gradient(self.prob.mesh, x).ravel()

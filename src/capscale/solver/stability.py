@@ -26,7 +26,7 @@ no instability of the shape) are not represented by the octant;
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.linalg as sla
@@ -34,8 +34,9 @@ import scipy.sparse.linalg as spla
 
 from .dynamics import Kinematics
 from .newton import elastic_jacobian
-from .problem import Problem
-from .stokes import single_layer_matrix
+from .problem import EXTENSION, Problem
+from .quadrature import JACOBIAN_RULE
+from .stokes import plan_single_layer, single_layer_apply, single_layer_matrix
 from .surface import element_geometry, nodal_normals, volume_gradient
 
 STABILITY_VOLUME_RELAXATION = 1e2
@@ -44,6 +45,10 @@ CENTRAL_EPS = 1e-7
 # the Davidson iteration stops at this relative residual |J u - theta u|/|theta u|
 # (the central-difference products are linear only to ~1e-9 .. 1e-11)
 DAVIDSON_TOL = 1e-7
+# the seed stage of the Davidson iteration (leading_modes): Ritz pairs of the
+# seed operator to this relative residual start the iteration on the exact
+# products
+SEED_TOL = 1e-4
 # ARPACK's tolerance (on its Ritz estimates; the true residuals come out ~1e-6)
 ARNOLDI_TOL = 1e-8
 
@@ -61,6 +66,7 @@ class StabilityResult:
     sigma: float
     matvecs: int                 # shift-invert solves (+ regular-mode products)
     residuals: np.ndarray = field(default_factory=lambda: np.zeros(0))  # |J v - lam v| / |lam|
+    seed_products: int = 0       # products of the seed operator (Davidson's first stage)
 
     @property
     def rightmost(self) -> complex:
@@ -83,12 +89,17 @@ def _kinematics(prob: Problem, x: np.ndarray) -> Kinematics:
     return kin
 
 
-def jacobian_operator(prob: Problem, x: np.ndarray):
-    """(J as a LinearOperator on the free coordinates, the Kinematics used)."""
-    kin = _kinematics(prob, x)
-    free = kin.free
-    y0 = np.asarray(x, dtype=float).ravel()[free]
+def _central_operator(rate, x: np.ndarray, free: np.ndarray):
+    """v -> d rate/dx . v on the free coordinates, by central differences of
+    ``rate`` (positions -> nodal rates) about x, as a LinearOperator."""
+    x = np.asarray(x, dtype=float)
+    y0 = x.ravel()[free]
     scale = 1.0 + np.linalg.norm(y0)
+
+    def positions(y):
+        z = x.ravel().copy()
+        z[free] = y
+        return z.reshape(-1, 3)
 
     def jv(v):
         v = np.asarray(v)
@@ -100,12 +111,36 @@ def jacobian_operator(prob: Problem, x: np.ndarray):
         # central differences: second order, so that the products are linear
         # in v to ~1e-11 and the inner GMRES can reach its tolerance
         eps = CENTRAL_EPS * scale / nv
-        up = kin.rate(kin.positions(y0 + eps * v, x))[0].ravel()[free]
-        down = kin.rate(kin.positions(y0 - eps * v, x))[0].ravel()[free]
+        up = rate(positions(y0 + eps * v)).ravel()[free]
+        down = rate(positions(y0 - eps * v)).ravel()[free]
         return (up - down) / (2.0 * eps)
 
     n = y0.size
-    return spla.LinearOperator((n, n), matvec=jv, dtype=float), kin
+    return spla.LinearOperator((n, n), matvec=jv, dtype=float)
+
+
+def jacobian_operator(prob: Problem, x: np.ndarray):
+    """(J as a LinearOperator on the free coordinates, the Kinematics used)."""
+    kin = _kinematics(prob, x)
+    return _central_operator(lambda xp: kin.rate(xp)[0], x, kin.free), kin
+
+
+def seed_operator(prob: Problem, x: np.ndarray, kin: Kinematics, A: np.ndarray):
+    """J with the shape derivative of the Stokes operator on the Newton
+    Jacobian's cheap rule (JACOBIAN_RULE) and the exact matrix A at x for the
+    rest: a close, cheap approximation of J whose Ritz vectors seed the
+    iteration on the exact products (:func:`leading_modes`)."""
+    mesh = prob.mesh
+    cheap = plan_single_layer(mesh, x, replace(JACOBIAN_RULE, projection=prob.rule.projection))
+    f0 = prob.traction(x)
+    Af0 = single_layer_apply(mesh, x, f0, cheap)
+
+    def rate(xp):
+        Af = (A @ prob.traction(xp).ravel()).reshape(-1, 3) \
+            + single_layer_apply(mesh, xp, f0, cheap) - Af0
+        return kin.closed(xp, prob.Ca * xp * EXTENSION - Af / (8.0 * np.pi))[0]
+
+    return _central_operator(rate, x, kin.free)
 
 
 def dense_jacobian(prob: Problem, x: np.ndarray) -> np.ndarray:
@@ -115,12 +150,15 @@ def dense_jacobian(prob: Problem, x: np.ndarray) -> np.ndarray:
     return np.column_stack([J.matvec(e) for e in np.eye(n)])
 
 
-def approximate_jacobian(prob: Problem, x: np.ndarray, kin: Kinematics) -> np.ndarray:
+def approximate_jacobian(prob: Problem, x: np.ndarray, kin: Kinematics,
+                         A: np.ndarray | None = None) -> np.ndarray:
     """P_n (Ca E - A K/8pi) - k n g^T/(g.n) on the free coordinates: J without
-    the shape derivative of the Stokes operator (the GMRES preconditioner)."""
+    the shape derivative of the Stokes operator (the GMRES preconditioner);
+    A the single-layer matrix at x (assembled when not given)."""
     mesh = prob.mesh
     free = mesh.free.ravel()
-    A = single_layer_matrix(mesh, x, kin.plan)
+    if A is None:
+        A = single_layer_matrix(mesh, x, kin.plan)
     Ju = elastic_jacobian(prob, x, A)
     _, _, _, nrm, _ = element_geometry(mesh, x)
     n = nodal_normals(mesh, nrm).ravel()[free]
@@ -155,15 +193,34 @@ def _real_span(Z: np.ndarray) -> np.ndarray:
     return np.column_stack([Z.real, Z.imag]) if np.iscomplexobj(Z) else Z
 
 
-def davidson_eigenpairs(matvec, P: np.ndarray, k: int, sigma: float | None = None,
+@dataclass(frozen=True)
+class DenseSpectrum:
+    """The eigen-decomposition P = S diag(lam) S^-1 of a dense approximation
+    of J, computed once and shared by Davidson runs on the same state."""
+
+    lam: np.ndarray
+    S: np.ndarray
+    lu_S: tuple
+
+    @classmethod
+    def of(cls, P) -> "DenseSpectrum":
+        if isinstance(P, DenseSpectrum):
+            return P
+        lam, S = sla.eig(P)
+        return cls(lam, S, sla.lu_factor(S, check_finite=False))
+
+
+def davidson_eigenpairs(matvec, P: np.ndarray | DenseSpectrum, k: int, sigma: float | None = None,
                         tol: float = 1e-6, start: int | None = None, max_basis: int = 80,
-                        max_products: int = 2000):
+                        max_products: int = 2000, V0: np.ndarray | None = None):
     """The k rightmost eigenpairs of an operator J (``matvec``), or the k
     nearest ``sigma``, by a generalised Davidson iteration preconditioned with
     a dense approximation P of J.
 
     The search space starts from the ``start`` eigenvectors of P wanted in the
-    same sense (default 2k + 8; P is diagonalised once, P = S L S^-1) and grows
+    same sense (default 2k + 8; P is diagonalised once, P = S L S^-1; pass a
+    :class:`DenseSpectrum` to share it), or from the columns of ``V0`` filled
+    up to ``start`` with those, and grows
     by the correction t = (P - theta)^-1 r of each unconverged Ritz pair
     (theta, u), r = J u - theta u.  The space is real (complex vectors enter by their real and
     imaginary parts), so conjugate pairs come together.  Converged when
@@ -171,9 +228,9 @@ def davidson_eigenpairs(matvec, P: np.ndarray, k: int, sigma: float | None = Non
     spectrum, so that an eigenvalue at 0 converges too).  Returns (values,
     vectors, products, relative residuals |r|/(|theta| |u|)), rightmost (or
     nearest sigma) first."""
-    n = P.shape[0]
-    lam, S = sla.eig(P)
-    lu_S = sla.lu_factor(S, check_finite=False)
+    spec = DenseSpectrum.of(P)
+    lam, S, lu_S = spec.lam, spec.S, spec.lu_S
+    n = S.shape[0]
 
     def rank(values):
         return np.argsort(-values.real) if sigma is None else np.argsort(np.abs(values - sigma))
@@ -185,7 +242,11 @@ def davidson_eigenpairs(matvec, P: np.ndarray, k: int, sigma: float | None = Non
         return S @ (c / d)
 
     m0 = min(n - 1, 2 * k + 8 if start is None else start)
-    V = _orthonormal_columns(_real_span(S[:, rank(lam)[:m0]]), None)
+    V = _real_span(S[:, rank(lam)[:m0]])
+    if V0 is not None:      # a given start space first, filled up to m0 from P's
+        V0 = _real_span(V0)
+        V = np.column_stack([V0, V[:, :max(m0 - V0.shape[1], 0)]])
+    V = _orthonormal_columns(V, None)
     W = np.column_stack([matvec(v) for v in V.T])
     products = V.shape[1]
     while True:
@@ -229,7 +290,7 @@ METHODS = ("davidson", "arnoldi")
 
 def leading_modes(state, k: int = 6, sigma: float | None = None, tol: float | None = None,
                   inner_tol: float = 1e-7, prob: Problem | None = None,
-                  method: str = "davidson") -> StabilityResult:
+                  method: str = "davidson", seed: bool = True) -> StabilityResult:
     """The k rightmost eigenvalues of J (units Gs/(mu a)), or with ``sigma``
     the k nearest sigma, sorted by decreasing real part, with their modes, for
     a steady ``state`` (a State, or its node positions with ``prob``).
@@ -246,6 +307,16 @@ def leading_modes(state, k: int = 6, sigma: float | None = None, tol: float | No
     closed surface of C = 1, Ca = 0.3, order 4: sigma at the symmetric mode
     -1.463 G returned the translation at -1.0 G).  Where the nearest matters,
     use ``method="arnoldi"``, whose shift-invert targets the nearest.
+    With ``seed`` (the default; rightmost eigenvalues only, not with
+    ``sigma``) the iteration runs twice: first on the
+    cheap products of :func:`seed_operator` to SEED_TOL, then on the exact
+    products from the Ritz vectors found (the start space filled up to 2k
+    with P's eigenvectors); the result's ``matvecs`` counts the exact
+    products, ``seed_products`` the cheap ones.  Measured on numerics 0.3,
+    Skalak C = 1, Ca = 2 (751 nodes, two tip rings), the four rightmost, one
+    run each on a loaded machine: 98 exact products in 2057 s without the
+    seed; 54 seed products (94 s) and 74 exact ones (1480 s) with it, the
+    same eigenvalues to 2.3e-8.
 
     ``method="arnoldi"``: ARPACK in regular mode (which='LR') on the products,
     then refined by shift-invert about the rightmost value found (ARPACK's
@@ -271,10 +342,18 @@ def leading_modes(state, k: int = 6, sigma: float | None = None, tol: float | No
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     if method == "davidson":
-        P = approximate_jacobian(prob, x, kin)
-        vals, vecs, products, res = davidson_eigenpairs(J.matvec, P, k, sigma,
-                                                        DAVIDSON_TOL if tol is None else tol)
-        return _result(prob, kin, vals, vecs, np.nan if sigma is None else sigma, products, res)
+        A = single_layer_matrix(prob.mesh, x, kin.plan)
+        P = DenseSpectrum.of(approximate_jacobian(prob, x, kin, A))
+        V0, seed_products = None, 0
+        seed = seed and sigma is None
+        if seed:
+            _, V0, seed_products, _ = davidson_eigenpairs(
+                seed_operator(prob, x, kin, A).matvec, P, k, sigma, SEED_TOL)
+        vals, vecs, products, res = davidson_eigenpairs(
+            J.matvec, P, k, sigma, DAVIDSON_TOL if tol is None else tol,
+            start=2 * k if seed else None, V0=V0)
+        return _result(prob, kin, vals, vecs, np.nan if sigma is None else sigma, products, res,
+                       seed_products)
     regular = 0
     if sigma is None:
         counted = [0]
@@ -313,7 +392,7 @@ def leading_modes(state, k: int = 6, sigma: float | None = None, tol: float | No
     return _result(prob, kin, vals, vecs, sigma, regular + count[0], res)
 
 
-def _result(prob, kin, vals, vecs, sigma, products, res) -> StabilityResult:
+def _result(prob, kin, vals, vecs, sigma, products, res, seed_products=0) -> StabilityResult:
     """Eigenpairs on the free coordinates as a StabilityResult (rightmost
     first, modes as nodal fields of unit max-norm)."""
     order = np.argsort(-vals.real, kind="stable")
@@ -323,7 +402,7 @@ def _result(prob, kin, vals, vecs, sigma, products, res) -> StabilityResult:
     modes[:, kin.free] = vecs.T
     modes /= np.abs(modes).max(axis=1, keepdims=True)
     return StabilityResult(prob.law, prob.C, prob.Ca, vals, modes.reshape(k, -1, 3), sigma,
-                           products, res)
+                           products, res, seed_products)
 
 
 def whole_surface_modes(state, k: int = 8, sigma: float | None = None,
