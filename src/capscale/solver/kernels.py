@@ -348,6 +348,14 @@ def _area_element(VT, k, j):
     return np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _chunk_fields(G, xn, bw, other0, u, vs, c0, k, nf, LT, L2, VT, sb):
+    """Lagrange weights (LT, L2) and fields (VT) at the k angular nodes
+    c0:c0+k of one ray coordinate u."""
+    _angular_lagrange(xn, bw, other0, u, vs, c0, k, LT, L2, sb)
+    _angular_fields(G, LT, xn.shape[0], nf, k, VT)
+
+
 @njit(cache=True, error_model="numpy")
 def _ray_block(Fs, xn, bw, p, fixed_coord, other0, u, wu, h, vs, vw, i0, i1,
                lfix, G, W, H6, H, Ms):
@@ -371,8 +379,7 @@ def _ray_block(Fs, xn, bw, p, fixed_coord, other0, u, wu, h, vs, vw, i0, i1,
         H6[i] = 0.0
     for c0 in range(i0, i1, RAY_CHUNK):
         k = min(RAY_CHUNK, i1 - c0)
-        _angular_lagrange(xn, bw, other0, u, vs, c0, k, LT, L2, sb)
-        _angular_fields(G, LT, n, 9, k, VT)
+        _chunk_fields(G, xn, bw, other0, u, vs, c0, k, 9, LT, L2, VT, sb)
         for j in range(k):
             w = wu * vw[c0 + j] * u * h * _area_element(VT, k, j)
             r0 = p[0] - VT[j]
@@ -420,8 +427,7 @@ def _ray_block_apply(Fs, xn, bw, p, fixed_coord, other0, u, wu, h, vs, vw, i0, i
     _stage1(Fs, lfix, G)
     for c0 in range(i0, i1, RAY_CHUNK):
         k = min(RAY_CHUNK, i1 - c0)
-        _angular_lagrange(xn, bw, other0, u, vs, c0, k, LT, L2, sb)
-        _angular_fields(G, LT, n, 12, k, VT)
+        _chunk_fields(G, xn, bw, other0, u, vs, c0, k, 12, LT, L2, VT, sb)
         for j in range(k):
             w = wu * vw[c0 + j] * u * h * _area_element(VT, k, j)
             d0, d1, d2 = _stokeslet_dot(p[0] - VT[j], p[1] - VT[k + j], p[2] - VT[2 * k + j],
