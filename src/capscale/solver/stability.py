@@ -34,7 +34,7 @@ import scipy.sparse.linalg as spla
 
 from .dynamics import Kinematics
 from .newton import elastic_jacobian
-from .problem import EXTENSION, Problem
+from .problem import Problem
 from .quadrature import JACOBIAN_RULE
 from .stokes import plan_single_layer, single_layer_apply, single_layer_matrix
 from .surface import element_geometry, nodal_normals, volume_gradient
@@ -89,17 +89,14 @@ def _kinematics(prob: Problem, x: np.ndarray) -> Kinematics:
     return kin
 
 
-def _central_operator(rate, x: np.ndarray, free: np.ndarray):
-    """v -> d rate/dx . v on the free coordinates, by central differences of
-    ``rate`` (positions -> nodal rates) about x, as a LinearOperator."""
+def _central_operator(rate, x: np.ndarray, kin: Kinematics):
+    """v -> d rate/dx . v on the free coordinates of ``kin``, by central
+    differences of ``rate`` (positions -> nodal rates) about x, as a
+    LinearOperator."""
     x = np.asarray(x, dtype=float)
+    free = kin.free
     y0 = x.ravel()[free]
     scale = 1.0 + np.linalg.norm(y0)
-
-    def positions(y):
-        z = x.ravel().copy()
-        z[free] = y
-        return z.reshape(-1, 3)
 
     def jv(v):
         v = np.asarray(v)
@@ -111,8 +108,8 @@ def _central_operator(rate, x: np.ndarray, free: np.ndarray):
         # central differences: second order, so that the products are linear
         # in v to ~1e-11 and the inner GMRES can reach its tolerance
         eps = CENTRAL_EPS * scale / nv
-        up = rate(positions(y0 + eps * v)).ravel()[free]
-        down = rate(positions(y0 - eps * v)).ravel()[free]
+        up = rate(kin.positions(y0 + eps * v, x)).ravel()[free]
+        down = rate(kin.positions(y0 - eps * v, x)).ravel()[free]
         return (up - down) / (2.0 * eps)
 
     n = y0.size
@@ -122,7 +119,7 @@ def _central_operator(rate, x: np.ndarray, free: np.ndarray):
 def jacobian_operator(prob: Problem, x: np.ndarray):
     """(J as a LinearOperator on the free coordinates, the Kinematics used)."""
     kin = _kinematics(prob, x)
-    return _central_operator(lambda xp: kin.rate(xp)[0], x, kin.free), kin
+    return _central_operator(lambda xp: kin.rate(xp)[0], x, kin), kin
 
 
 def seed_operator(prob: Problem, x: np.ndarray, kin: Kinematics, A: np.ndarray):
@@ -136,11 +133,10 @@ def seed_operator(prob: Problem, x: np.ndarray, kin: Kinematics, A: np.ndarray):
     Af0 = single_layer_apply(mesh, x, f0, cheap)
 
     def rate(xp):
-        Af = (A @ prob.traction(xp).ravel()).reshape(-1, 3) \
-            + single_layer_apply(mesh, xp, f0, cheap) - Af0
-        return kin.closed(xp, prob.Ca * xp * EXTENSION - Af / (8.0 * np.pi))[0]
+        dAf = single_layer_apply(mesh, xp, f0, cheap) - Af0
+        return kin.closed(xp, prob.velocity(xp, A=A) - dAf / (8.0 * np.pi))[0]
 
-    return _central_operator(rate, x, kin.free)
+    return _central_operator(rate, x, kin)
 
 
 def dense_jacobian(prob: Problem, x: np.ndarray) -> np.ndarray:
@@ -345,13 +341,13 @@ def leading_modes(state, k: int = 6, sigma: float | None = None, tol: float | No
         A = single_layer_matrix(prob.mesh, x, kin.plan)
         P = DenseSpectrum.of(approximate_jacobian(prob, x, kin, A))
         V0, seed_products = None, 0
-        seed = seed and sigma is None
-        if seed:
+        seeded = seed and sigma is None
+        if seeded:
             _, V0, seed_products, _ = davidson_eigenpairs(
-                seed_operator(prob, x, kin, A).matvec, P, k, sigma, SEED_TOL)
+                seed_operator(prob, x, kin, A).matvec, P, k, None, SEED_TOL)
         vals, vecs, products, res = davidson_eigenpairs(
             J.matvec, P, k, sigma, DAVIDSON_TOL if tol is None else tol,
-            start=2 * k if seed else None, V0=V0)
+            start=2 * k if seeded else None, V0=V0)
         return _result(prob, kin, vals, vecs, np.nan if sigma is None else sigma, products, res,
                        seed_products)
     regular = 0
