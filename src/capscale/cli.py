@@ -91,10 +91,12 @@ def _cmd_solve(args) -> int:
     progress = sys.stderr.isatty() if args.progress is None else args.progress
     if args.continuation == "arclength" and initial is None:
         raise CLIError("--continuation arclength follows the branch from a state: give --from")
+    # options not given keep the numerics set's defaults ($CAPSCALE_NUMERICS)
+    given = {k: getattr(args, k) for k in ("slow_newton", "precond_extension")
+             if getattr(args, k) is not None}
     st = solve(args.law, args.C, args.Ca, resolution=args.resolution, initial=initial,
-               tol=args.tol, slow_newton=args.slow_newton,
-               precond_extension=args.precond_extension, verbose=args.verbose,
-               progress=progress, continuation=args.continuation)
+               tol=args.tol, verbose=args.verbose, progress=progress,
+               continuation=args.continuation, **given)
     if st.converged:
         if out:
             st.save(out)
@@ -434,13 +436,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="start from this state file (continuation)")
     s.add_argument("--tol", type=_positive_float("tol"), default=1e-6,
                    help="max |u| / (G a) at convergence (1e-13 .. 1e-2)")
-    s.add_argument("--slow-newton", type=_number("slow-newton", 0.0), default=0.0,
+    s.add_argument("--slow-newton", type=_number("slow-newton", 0.0), default=None,
                    help="once a full Newton step reduces max |u| by less than this factor, "
                         "take the Jacobian's shape derivative with the residual's quadrature "
-                        "(0.5 rescues solves that stagnate at pointed ends; default 0: off)")
-    s.add_argument("--precond-extension", type=_number("precond-extension", 0.0), default=1.0,
-                   help="weight of the Ca E term in the Newton preconditioner (1, the default: "
-                        "the elastic Jacobian; 0 is much better for hard membranes, C >~ 100)")
+                        "(0.5 rescues solves that stagnate at pointed ends; default: the "
+                        "numerics set's, 0 = off on 0.2, 0.5 on 0.3)")
+    s.add_argument("--precond-extension", type=_number("precond-extension", 0.0), default=None,
+                   help="weight of the Ca E term in the Newton preconditioner (1: the elastic "
+                        "Jacobian; 0 is much better for hard membranes, C >~ 100; default: "
+                        "the numerics set's, 1 on 0.2, 0 on 0.3)")
     s.add_argument("--continuation", choices=("natural", "arclength"), default="natural",
                    help="how the solve follows the branch from --from: steps in Ca "
                         "(natural, the default) or pseudo-arclength steps, which pass "

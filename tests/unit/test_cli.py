@@ -29,6 +29,27 @@ def test_solve_with_the_tip_policy(tmp_path, capsys):
     assert st.resolution.order == 6 and st.resolution.tip == 4.0 and st.converged
 
 
+def test_solve_options_not_given_keep_the_numerics_defaults(monkeypatch, capsys):
+    """--slow-newton and --precond-extension reach the solver only when given:
+    otherwise the numerics set's defaults ($CAPSCALE_NUMERICS) apply."""
+    import capscale.solver.steady as steady
+
+    seen = []
+
+    def capture(*args, **kw):
+        seen.append(kw)
+        raise SystemExit(0)
+
+    monkeypatch.setattr(steady, "solve", capture)
+    with pytest.raises(SystemExit):
+        main(["solve", "--C", "1", "--Ca", "0.5", "--resolution", "4"])
+    with pytest.raises(SystemExit):
+        main(["solve", "--C", "1", "--Ca", "0.5", "--slow-newton", "0.5",
+              "--precond-extension", "0"])
+    assert "slow_newton" not in seen[0] and "precond_extension" not in seen[0]
+    assert (seen[1]["slow_newton"], seen[1]["precond_extension"]) == (0.5, 0.0)
+
+
 def test_demo_solves_and_prints(tmp_path, capsys):
     out = tmp_path / "demo.npz"
     assert main(["demo", "--resolution", "6", "--out", str(out)]) == 0

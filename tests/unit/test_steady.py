@@ -48,6 +48,24 @@ def test_continuation_is_cheaper_than_from_sphere(state_c1):
     assert work(cont) < 0.5 * work(from_sphere)
 
 
+def test_secant_predictor_uses_a_neighbour_on_another_mesh(state_c1):
+    """``previous`` on another resolution than the target is resampled onto
+    it for the secant with ``mesh_secant`` (a sweep adding tip rings): the first guess is much
+    closer to the steady state than the plain continuation's, and the state
+    is the same."""
+    ini = capscale.solve("skalak", 1.0, 0.75, resolution=6, initial=state_c1)
+    plain = capscale.solve("skalak", 1.0, 1.0, resolution=6, initial=ini)
+    secant = capscale.solve("skalak", 1.0, 1.0, resolution=6, initial=ini, previous=state_c1,
+                            mesh_secant=1)
+    off = capscale.solve("skalak", 1.0, 1.0, resolution=6, initial=ini, previous=state_c1,
+                         mesh_secant=0)
+    assert state_c1.resolution != secant.resolution
+    assert plain.converged and secant.converged
+    assert secant.history[0] < 0.3 * plain.history[0]
+    assert off.history[0] == plain.history[0]     # off: the 0.2 path, no secant
+    assert np.abs(secant.x - plain.x).max() < 1e-5
+
+
 def test_failure_is_reported_not_hidden():
     st = capscale.solve("skalak", 1.0, 0.5, resolution=6, max_newton=1, prestretch=1.0)
     assert not st.converged and st.reason and st.status == "failed"
@@ -124,6 +142,38 @@ def test_slow_newton_switches_to_the_exact_shape_derivative(monkeypatch):
     assert st.converged and st.iterations <= 6, (st.reason, st.history)
     st = capscale.solve("skalak", 1.0, 0.4, resolution=8, initial=start, max_newton=30)
     assert not st.converged and "stagnated" in st.reason
+
+
+def test_a_cheap_direction_without_descent_is_recomputed_with_the_exact_rule(monkeypatch):
+    """With ``slow_newton`` on, a Newton direction of the cheap shape
+    derivative that no short line search accepts is recomputed with the
+    residual's rule instead of being given up: a cheap Jacobian of the wrong
+    sign (no descent at all) still converges; without the option the solve
+    fails in the line search."""
+    import capscale.solver.newton as newton
+    from capscale.solver.quadrature import JACOBIAN_RULE
+
+    start = capscale.solve("skalak", 1.0, 0.3, resolution=8)
+    exact = newton.Newton.jacobian_action
+    trials = []
+
+    def reversed_when_cheap(self, z, info, plan):
+        jv = exact(self, z, info, plan)
+        return (lambda v: -jv(v)) if plan.rule == JACOBIAN_RULE else jv
+
+    def counted(self, *a, **kw):
+        trials.append(a[-1] if len(a) > 6 else kw.get("halvings"))
+        return search(self, *a, **kw)
+
+    search = newton.Newton.line_search
+    monkeypatch.setattr(newton.Newton, "jacobian_action", reversed_when_cheap)
+    monkeypatch.setattr(newton.Newton, "line_search", counted)
+    st = capscale.solve("skalak", 1.0, 0.4, resolution=8, initial=start, max_newton=30,
+                        slow_newton=newton.RESCUE_SLOW_NEWTON)
+    assert st.converged and st.iterations <= 6, (st.reason, st.history)
+    assert trials[0] == newton.RESCUE_HALVINGS   # the cheap direction: a short search
+    st = capscale.solve("skalak", 1.0, 0.4, resolution=8, initial=start, max_newton=30)
+    assert not st.converged and "line search failed" in st.reason
 
 
 def test_precond_extension_weighs_only_the_extension_diagonal(state_c1):

@@ -301,8 +301,7 @@ def solve_adaptive(solve, law, C, Ca, policy: TipPolicy, initial=None, previous=
     else:
         layers, strips = 0, policy.strips_for(0.0)
     res = policy.resolution(layers, strips)
-    prev = previous if previous is not None and previous.resolution == res else None
-    st = solve(law, C, Ca, resolution=res, initial=initial, previous=prev,
+    st = solve(law, C, Ca, resolution=res, initial=initial, previous=previous,
                quadrature=policy.quadrature(layers, quadrature, strips), **kw)
     for _ in range(MAX_REFINEMENTS):
         if not st.converged:

@@ -69,6 +69,13 @@ FD_EPS = 1e-7                   # relative finite-difference step of J v
 # dataset is regenerated with it (it changes which solves fail, not the
 # states); RESCUE_SLOW_NEWTON is the measured setting.
 RESCUE_SLOW_NEWTON = 0.5
+# with ``slow_newton`` on, a direction of the cheap shape derivative gets
+# this many line-search trials; when none descends, the direction is
+# recomputed with the residual's rule (the exact Jacobian) and gets the full
+# LINE_SEARCH_HALVINGS.  Measured: C = 0.5, Ca 7 -> 7.25, 4 tip rings, 1781
+# nodes: from max|u| = 9e-4 the cheap direction failed all 8 trials, 344 s
+# of residuals (43 s each) before the step was given up.
+RESCUE_HALVINGS = 3
 # residual to which intermediate continuation states (waypoints) are solved
 WAYPOINT_TOL = 1e-4
 
@@ -83,16 +90,22 @@ class SolverOptions:
     (above ``direct_ca``) it climbs on a membrane pre-stretched by
     ``prestretch`` and then releases it.  ``slow_newton`` > 0: once a full
     Newton step reduces max|u| by less than this factor, the Jacobian takes
-    the shape derivative with the residual's rule instead of the cheap one
-    (0: never; RESCUE_SLOW_NEWTON = 0.5 rescues the pointed ends).
+    the shape derivative with the residual's rule instead of the cheap one,
+    and so does a cheap direction that none of RESCUE_HALVINGS line-search
+    trials accepts (0: never; RESCUE_SLOW_NEWTON = 0.5 rescues the pointed
+    ends).
     ``precond_extension`` weighs the Ca E term of the preconditioner (1: the
     elastic Jacobian; 0: without it, which hard membranes need, see
     :func:`elastic_jacobian`).  A converged state's volume multiplier (the
     discretisation's volume leak) may be MULTIPLIER_FACTOR times
     max(tol, ``leak_tol``, MULTIPLIER_FLOOR) in units G a: ``leak_tol`` > tol
     lets a state be solved far below the tolerance its mesh's leak was
-    accepted at (0: tol alone).  The defaults of ``slow_newton`` and
-    ``precond_extension`` come from ``$CAPSCALE_NUMERICS`` (solver/numerics.py)."""
+    accepted at (0: tol alone).  ``mesh_secant`` = 1: the secant predictor
+    of a continuation from a neighbour also takes a ``previous`` state on
+    another mesh, resampled onto the target one (0: only a state on the same
+    mesh, the path of numerics 0.2).  The defaults of ``slow_newton``,
+    ``precond_extension`` and ``mesh_secant`` come from ``$CAPSCALE_NUMERICS``
+    (solver/numerics.py)."""
 
     tol: float = 1e-6
     vol_tol: float = 1e-6
@@ -105,13 +118,14 @@ class SolverOptions:
     slow_newton: float = option_default("slow_newton", 0.0)
     precond_extension: float = option_default("precond_extension", 1.0)
     leak_tol: float = 0.0
+    mesh_secant: int = option_default("mesh_secant", 0)
 
     # (low, high) of each field, both inclusive
     _BOUNDS = dict(tol=(1e-13, 1e-2), vol_tol=(1e-13, 1e-2), max_newton=(1, 200),
                    gmres_tol=(1e-10, 0.5), ca_step=(1e-6, 100.0), prestretch=(1.0, 2.0),
                    direct_ca=(0.0, 100.0), min_step_fraction=(1e-9, 1.0),
                    slow_newton=(0.0, 1.0), precond_extension=(0.0, 1.0),
-                   leak_tol=(0.0, 1e-2))
+                   leak_tol=(0.0, 1e-2), mesh_secant=(0, 1))
 
     def __post_init__(self):
         for f in fields(self):
@@ -321,14 +335,14 @@ class Newton:
         self._last_gmres = count[0]
         return precond(y)
 
-    def line_search(self, z, dz, Rn, plan, plan_x, final):
+    def line_search(self, z, dz, Rn, plan, plan_x, final, halvings=LINE_SEARCH_HALVINGS):
         """Backtracking on |R|.  The quadrature plan follows large moves only,
         renewed at the trial point itself; when the last two residuals
         extrapolate to convergence (``final``) the full step's residual is a
         matrix-free product: a converged point needs no operator matrix.
         Returns (z, R, info, plan, plan_x, alpha), or None on failure."""
         alpha = 1.0
-        for _ in range(LINE_SEARCH_HALVINGS):
+        for _ in range(halvings):
             zt = z + alpha * dz
             xt, _ = self.unpack(zt)
             if self.p.inadmissible(xt) is None:
@@ -406,7 +420,18 @@ class Newton:
             shape_plan = plan if self.exact_shape_derivative else self.shape_plan(x)
             dz = self.krylov_step(self.jacobian_action(z, info, shape_plan), lu, R)
             final = len(h) >= 2 and h[-1] ** 2 / h[-2] < 0.5 * self.opt.tol
-            step = self.line_search(z, dz, np.linalg.norm(R), plan, plan_x, final)
+            rescue = self.opt.slow_newton > 0.0 and not self.exact_shape_derivative
+            step = self.line_search(z, dz, np.linalg.norm(R), plan, plan_x, final,
+                                    RESCUE_HALVINGS if rescue else LINE_SEARCH_HALVINGS)
+            if step is None and rescue:
+                # the cheap shape derivative gave no descent: the direction
+                # again with the residual's own rule, from the same point
+                self.exact_shape_derivative = True
+                if self.verbose:
+                    print(f"    no descent in {RESCUE_HALVINGS} trials: the direction again "
+                          "with the exact shape derivative")
+                dz = self.krylov_step(self.jacobian_action(z, info, plan), lu, R)
+                step = self.line_search(z, dz, np.linalg.norm(R), plan, plan_x, final)
             if step is None:
                 reason = "line search failed (no descent: no steady state nearby?)"
                 break

@@ -13,8 +13,10 @@ file's keys) wins over the set.
   the rim curvature (up to two, ``rim_resolve`` 8), the layered rule on two
   or more tip rings (anisotropic angular pieces 2, near band 1 element
   diameter), the Newton closest point, the exact shape derivative once Newton
-  slows (``slow_newton`` 0.5) and the preconditioner without its Ca E term
-  (``precond_extension`` 0).  What each buys is measured in
+  slows (``slow_newton`` 0.5, which also recomputes a cheap direction that
+  finds no descent), the preconditioner without its Ca E term
+  (``precond_extension`` 0) and the secant predictor across meshes
+  (``mesh_secant`` 1).  What each buys is measured in
   ``data/mesh_options.parquet``, ``data/quadrature.json`` and README.
 
 The variable is read once, when capscale is imported (a sweep's worker
@@ -28,7 +30,7 @@ PRESETS = {
     "0.2": dict(policy={}, options={}),
     "0.3": dict(policy=dict(rim=2, rim_resolve=8.0, aniso_layered=2.0, near_layered=1.0,
                             projection="newton"),
-                options=dict(slow_newton=0.5, precond_extension=0.0)),
+                options=dict(slow_newton=0.5, precond_extension=0.0, mesh_secant=1)),
 }
 DEFAULT_NUMERICS = "0.2"
 ENV = "CAPSCALE_NUMERICS"

@@ -49,10 +49,12 @@ def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,
     ``initial``: a neighbouring steady state (a State or its file; other Ca,
     any resolution; with another C of the same law the solve first continues
     in C at the initial Ca, then in Ca) to start from; ``previous``, a second
-    state of the same branch (law, C, resolution), makes the first guess the
-    secant extrapolation through the two (a sweep's predictor).  Without
-    ``initial`` the solve starts from the sphere and climbs in Ca by adaptive
-    continuation (first step 0.02, at most ``ca_step``): a Newton step taken
+    state of the same branch (law, C, resolution; with the option
+    ``mesh_secant`` any resolution, resampled onto the target mesh), makes
+    the first guess the secant extrapolation through the two (a sweep's
+    predictor).  Without ``initial`` the solve starts from the sphere and
+    climbs in Ca by adaptive continuation (first step 0.02, at most
+    ``ca_step``): a Newton step taken
     directly from the unstressed sphere at moderate Ca is dominated by the
     nearly isometric (bending-free) normal modes, whereas every tensed steady
     state on the branch is well conditioned.
@@ -138,7 +140,8 @@ def _from_neighbour(prob, initial, previous, res, opt, verbose, progress,
                     x0=None, earlier=None, continuation="natural") -> SolveResult:
     """Continuation in Ca from a neighbouring state of the same hardness (or
     one Newton solve from a state of another law), with the secant through
-    ``previous`` when it lies on the same branch and resolution; or by
+    ``previous`` when it lies on the same branch and mesh (with
+    ``mesh_secant`` on any mesh, resampled onto the target); or by
     pseudo-arclength steps (``continuation="arclength"``)."""
     if x0 is None:
         x0 = initial.x if initial.resolution == res else resample(initial, res)
@@ -152,12 +155,18 @@ def _from_neighbour(prob, initial, previous, res, opt, verbose, progress,
     else:
         first = max(abs(prob.Ca - start), 1e-12)
     kw = dict(progress=progress, min_step_fraction=opt.min_step_fraction)
+    same_mesh = previous is not None and previous.resolution == res == initial.resolution
     if (previous is not None and previous.converged and earlier is None
-            and previous.resolution == res and initial.resolution == res
+            and (same_mesh or opt.mesh_secant)
             and (previous.law, previous.C) == (prob.law, prob.C)
             and (initial.law, initial.C) == (prob.law, prob.C)
             and previous.Ca != initial.Ca):
-        kw.update(x_prev=previous.x, p_prev=previous.Ca)
+        # with mesh_secant, the secant on the target mesh: a state of another
+        # resolution is resampled onto it like the initial one (measured where
+        # a sweep adds tip rings, C = 0.5 at Ca 6.5 -> 7: the first guess had
+        # max|u| = 0.41 G a without the secant, 0.025 with it)
+        xp = previous.x if previous.resolution == res else resample(previous, res)
+        kw.update(x_prev=xp, p_prev=previous.Ca)
     out = march(lambda c: prob.with_(Ca=c), x0, start, prob.Ca, first, opt.ca_step, opt,
                 verbose, **kw)
     return out if earlier is None else out.after(earlier)
