@@ -46,7 +46,7 @@ import scipy.linalg as sla
 import scipy.sparse.linalg as spla
 
 from .. import __version__
-from .newton import Newton, SolveResult, SolverOptions
+from .newton import LINE_SEARCH_HALVINGS, Newton, SolveResult, SolverOptions
 from .problem import EXTENSION, V0, Problem
 from .state import State
 from .surface import area_volume
@@ -138,8 +138,8 @@ class ArclengthCorrector(Newton):
         info["dR_dCa"] = np.append(((x * EXTENSION).ravel()[self.free] - R[:-1]) / Ca, 0.0)
         return np.append(R, self._wt @ (z - self.anchor)), info
 
-    def line_search(self, z, dz, Rn, plan, plan_x, final, *halvings):
-        step = super().line_search(z, dz, Rn, plan, plan_x, final, *halvings)
+    def line_search(self, z, dz, Rn, plan, plan_x, final, halvings=LINE_SEARCH_HALVINGS):
+        step = super().line_search(z, dz, Rn, plan, plan_x, final, halvings)
         if step is not None:
             self.p = self.at(float(step[0][-1]))
         return step

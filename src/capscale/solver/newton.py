@@ -210,6 +210,13 @@ def elastic_jacobian(prob: Problem, x: np.ndarray, A: np.ndarray,
     return J
 
 
+def cheap_plan(prob: Problem, x: np.ndarray):
+    """The plan of JACOBIAN_RULE at x, with the closest-point routine of the
+    problem's own rule: the cheap quadrature of shape derivatives."""
+    return plan_single_layer(prob.mesh, x, replace(JACOBIAN_RULE,
+                                                   projection=prob.rule.projection))
+
+
 class Newton:
     """One Newton-GMRES solve of R(z) = 0, z = (free coordinates, m)."""
 
@@ -293,10 +300,8 @@ class Newton:
         return jv
 
     def shape_plan(self, x):
-        """The cheap quadrature plan of the shape derivative in J v at x (with
-        the closest-point routine of the residual's rule)."""
-        return plan_single_layer(self.mesh, x, replace(JACOBIAN_RULE,
-                                                       projection=self.p.rule.projection))
+        """The cheap quadrature plan of the shape derivative in J v at x."""
+        return cheap_plan(self.p, x)
 
     def preconditioner_matrix(self, x, A, nu):
         """P = [w Ca E - A K/8pi, n; dV/dx, 0] (scaled) on the free coordinates,
@@ -420,8 +425,9 @@ class Newton:
             shape_plan = plan if self.exact_shape_derivative else self.shape_plan(x)
             dz = self.krylov_step(self.jacobian_action(z, info, shape_plan), lu, R)
             final = len(h) >= 2 and h[-1] ** 2 / h[-2] < 0.5 * self.opt.tol
+            Rn = np.linalg.norm(R)
             rescue = self.opt.slow_newton > 0.0 and not self.exact_shape_derivative
-            step = self.line_search(z, dz, np.linalg.norm(R), plan, plan_x, final,
+            step = self.line_search(z, dz, Rn, plan, plan_x, final,
                                     RESCUE_HALVINGS if rescue else LINE_SEARCH_HALVINGS)
             if step is None and rescue:
                 # the cheap shape derivative gave no descent: the direction
@@ -431,7 +437,7 @@ class Newton:
                     print(f"    no descent in {RESCUE_HALVINGS} trials: the direction again "
                           "with the exact shape derivative")
                 dz = self.krylov_step(self.jacobian_action(z, info, plan), lu, R)
-                step = self.line_search(z, dz, np.linalg.norm(R), plan, plan_x, final)
+                step = self.line_search(z, dz, Rn, plan, plan_x, final)
             if step is None:
                 reason = "line search failed (no descent: no steady state nearby?)"
                 break

@@ -26,17 +26,16 @@ no instability of the shape) are not represented by the octant;
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse.linalg as spla
 
 from .dynamics import Kinematics
-from .newton import elastic_jacobian
+from .newton import cheap_plan, elastic_jacobian
 from .problem import Problem
-from .quadrature import JACOBIAN_RULE
-from .stokes import plan_single_layer, single_layer_apply, single_layer_matrix
+from .stokes import single_layer_apply, single_layer_matrix
 from .surface import element_geometry, nodal_normals, volume_gradient
 
 STABILITY_VOLUME_RELAXATION = 1e2
@@ -128,7 +127,7 @@ def seed_operator(prob: Problem, x: np.ndarray, kin: Kinematics, A: np.ndarray):
     rest: a close, cheap approximation of J whose Ritz vectors seed the
     iteration on the exact products (:func:`leading_modes`)."""
     mesh = prob.mesh
-    cheap = plan_single_layer(mesh, x, replace(JACOBIAN_RULE, projection=prob.rule.projection))
+    cheap = cheap_plan(prob, x)
     f0 = prob.traction(x)
     Af0 = single_layer_apply(mesh, x, f0, cheap)
 

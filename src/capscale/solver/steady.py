@@ -155,9 +155,8 @@ def _from_neighbour(prob, initial, previous, res, opt, verbose, progress,
     else:
         first = max(abs(prob.Ca - start), 1e-12)
     kw = dict(progress=progress, min_step_fraction=opt.min_step_fraction)
-    same_mesh = previous is not None and previous.resolution == res == initial.resolution
     if (previous is not None and previous.converged and earlier is None
-            and (same_mesh or opt.mesh_secant)
+            and (opt.mesh_secant or previous.resolution == res == initial.resolution)
             and (previous.law, previous.C) == (prob.law, prob.C)
             and (initial.law, initial.C) == (prob.law, prob.C)
             and previous.Ca != initial.Ca):
