@@ -45,7 +45,7 @@ def test_the_default_set_is_the_dataset_numerics():
     assert (p["rim"], p["rim_resolve"], p["aniso_layered"], p["near_layered"],
             p["projection"]) == (0, 0.0, 0.0, 0.0, "gauss-newton")
     assert (d["options"]["slow_newton"], d["options"]["precond_extension"],
-            d["options"]["mesh_secant"]) == (0.0, 1.0, 0)
+            d["options"]["mesh_secant"], d["options"]["switch_rule"]) == (0.0, 1.0, 0, 0)
     # and this process sees the set it was started with
     assert TipPolicy().projection == PRESETS[selected()]["policy"].get("projection",
                                                                        "gauss-newton")

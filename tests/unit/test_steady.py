@@ -176,6 +176,45 @@ def test_a_cheap_direction_without_descent_is_recomputed_with_the_exact_rule(mon
     assert not st.converged and "line search failed" in st.reason
 
 
+def test_switch_rule_takes_the_medium_rule_for_the_switched_shape_derivative(monkeypatch):
+    """With ``switch_rule`` = 1 the switched (accurate) shape derivative is
+    quadratured with SWITCH_RULE, capped by the residual's rule, instead of
+    the residual's own plan, and the solve reaches the same state: the rule
+    of J v moves the path, not the zero.  The switch is forced as in the test
+    above, by a cheap Jacobian of the wrong sign."""
+    import capscale.solver.newton as newton
+    from capscale.solver.quadrature import JACOBIAN_RULE
+
+    start = capscale.solve("skalak", 1.0, 0.3, resolution=8)
+    exact = newton.Newton.jacobian_action
+    rules = []
+
+    def reversed_when_cheap(self, z, info, plan):
+        jv = exact(self, z, info, plan)
+        if plan.rule == JACOBIAN_RULE:
+            return lambda v: -jv(v)
+        rules.append(plan.rule)
+        return jv
+
+    monkeypatch.setattr(newton.Newton, "jacobian_action", reversed_when_cheap)
+    kw = dict(resolution=8, initial=start, max_newton=30, tol=1e-9,
+              slow_newton=newton.RESCUE_SLOW_NEWTON)
+    st0 = capscale.solve("skalak", 1.0, 0.4, switch_rule=0, **kw)
+    switched0 = list(rules)
+    rules.clear()
+    st1 = capscale.solve("skalak", 1.0, 0.4, switch_rule=1, **kw)
+    assert st0.converged and st1.converged, (st0.reason, st1.reason)
+    residual_rule = Problem.make("skalak", 1.0, 0.4, st1.resolution).rule
+    assert switched0 and all(r == residual_rule for r in switched0)
+    n = st1.mesh.n
+    assert rules and all(r.q == min(newton.SWITCH_RULE.q, residual_rule.polar_order(n))
+                         and r.near == min(newton.SWITCH_RULE.near, residual_rule.near)
+                         and r.aniso == residual_rule.aniso
+                         and r.projection == residual_rule.projection for r in rules)
+    assert rules[0] != residual_rule
+    assert np.abs(st1.x - st0.x).max() < 1e-7
+
+
 def test_precond_extension_weighs_only_the_extension_diagonal(state_c1):
     """``precond_extension`` scales the Ca E diagonal of the preconditioner
     and nothing else; the solve reaches the same state with either weight

@@ -25,7 +25,7 @@ import scipy.sparse.linalg as spla
 from .._names import closest_name
 from .numerics import option_default
 from .problem import EXTENSION, V0, Problem
-from .quadrature import JACOBIAN_RULE
+from .quadrature import JACOBIAN_RULE, QuadratureRule
 from .stokes import plan_single_layer, single_layer_apply, single_layer_matrix
 from .surface import (area_volume, element_geometry, membrane_stiffness, nodal_normals,
                       volume_gradient)
@@ -76,6 +76,17 @@ RESCUE_SLOW_NEWTON = 0.5
 # nodes: from max|u| = 9e-4 the cheap direction failed all 8 trials, 344 s
 # of residuals (43 s each) before the step was given up.
 RESCUE_HALVINGS = 3
+# with ``switch_rule`` = 1 the switched shape derivative (above) takes this
+# rule instead of the residual's own, with the residual's anisotropic pieces
+# and closest point, and never finer than it: measured on C = 0.5, Ca = 7
+# (4 tip rings, 1781 nodes, residual rule q 25, near 1, aniso 2), J v with
+# it differs from the residual's rule by 1.2e-4 along the secant direction
+# and costs 7.2 s against 27.7 s a product; the sweep's step Ca 6.5 -> 7
+# (secant through 6.0), one thread beside two other solves: 993 s, 5 Newton,
+# 65 GMRES, against 1546 s, 4, 54 with the residual's rule; both states
+# equal the committed one to 1.4e-8 in max|x| (the rule moves the path, not
+# the zero).
+SWITCH_RULE = QuadratureRule(near=0.45, polar=0.1, q=12, q_up=14)
 # residual to which intermediate continuation states (waypoints) are solved
 WAYPOINT_TOL = 1e-4
 
@@ -103,9 +114,10 @@ class SolverOptions:
     accepted at (0: tol alone).  ``mesh_secant`` = 1: the secant predictor
     of a continuation from a neighbour also takes a ``previous`` state on
     another mesh, resampled onto the target one (0: only a state on the same
-    mesh, the path of numerics 0.2).  The defaults of ``slow_newton``,
-    ``precond_extension`` and ``mesh_secant`` come from ``$CAPSCALE_NUMERICS``
-    (solver/numerics.py)."""
+    mesh, the path of numerics 0.2).  ``switch_rule`` = 1: the switched shape
+    derivative takes SWITCH_RULE (0: the residual's rule).  The defaults of
+    ``slow_newton``, ``precond_extension``, ``mesh_secant`` and ``switch_rule``
+    come from ``$CAPSCALE_NUMERICS`` (solver/numerics.py)."""
 
     tol: float = 1e-6
     vol_tol: float = 1e-6
@@ -119,13 +131,14 @@ class SolverOptions:
     precond_extension: float = option_default("precond_extension", 1.0)
     leak_tol: float = 0.0
     mesh_secant: int = option_default("mesh_secant", 0)
+    switch_rule: int = option_default("switch_rule", 0)
 
     # (low, high) of each field, both inclusive
     _BOUNDS = dict(tol=(1e-13, 1e-2), vol_tol=(1e-13, 1e-2), max_newton=(1, 200),
                    gmres_tol=(1e-10, 0.5), ca_step=(1e-6, 100.0), prestretch=(1.0, 2.0),
                    direct_ca=(0.0, 100.0), min_step_fraction=(1e-9, 1.0),
                    slow_newton=(0.0, 1.0), precond_extension=(0.0, 1.0),
-                   leak_tol=(0.0, 1e-2), mesh_secant=(0, 1))
+                   leak_tol=(0.0, 1e-2), mesh_secant=(0, 1), switch_rule=(0, 1))
 
     def __post_init__(self):
         for f in fields(self):
@@ -303,6 +316,20 @@ class Newton:
         """The cheap quadrature plan of the shape derivative in J v at x."""
         return cheap_plan(self.p, x)
 
+    def switched_plan(self, x, plan):
+        """The plan of the switched (accurate) shape derivative at x: the
+        residual's own ``plan``, or with ``switch_rule`` SWITCH_RULE capped
+        by the residual's rule."""
+        if not self.opt.switch_rule:
+            return plan
+        r = self.p.rule
+        n = self.mesh.n
+        q = min(SWITCH_RULE.q, r.polar_order(n))
+        rule = replace(r, near=min(SWITCH_RULE.near, r.near),
+                       polar=min(SWITCH_RULE.polar, r.polar, min(SWITCH_RULE.near, r.near)),
+                       q=q, q_up=min(SWITCH_RULE.q_up, r.upsampled_order(n)))
+        return plan_single_layer(self.mesh, x, rule)
+
     def preconditioner_matrix(self, x, A, nu):
         """P = [w Ca E - A K/8pi, n; dV/dx, 0] (scaled) on the free coordinates,
         w = ``precond_extension``."""
@@ -422,7 +449,8 @@ class Newton:
             if (self.opt.slow_newton > 0.0 and self._last_alpha == 1.0
                     and h[-1] > self.opt.slow_newton * h[-2]):
                 self.exact_shape_derivative = True
-            shape_plan = plan if self.exact_shape_derivative else self.shape_plan(x)
+            shape_plan = (self.switched_plan(x, plan) if self.exact_shape_derivative
+                          else self.shape_plan(x))
             dz = self.krylov_step(self.jacobian_action(z, info, shape_plan), lu, R)
             final = len(h) >= 2 and h[-1] ** 2 / h[-2] < 0.5 * self.opt.tol
             Rn = np.linalg.norm(R)
@@ -436,7 +464,8 @@ class Newton:
                 if self.verbose:
                     print(f"    no descent in {RESCUE_HALVINGS} trials: the direction again "
                           "with the exact shape derivative")
-                dz = self.krylov_step(self.jacobian_action(z, info, plan), lu, R)
+                dz = self.krylov_step(self.jacobian_action(z, info, self.switched_plan(x, plan)),
+                                      lu, R)
                 step = self.line_search(z, dz, Rn, plan, plan_x, final)
             if step is None:
                 reason = "line search failed (no descent: no steady state nearby?)"

@@ -14,8 +14,9 @@ file's keys) wins over the set.
   or more tip rings (anisotropic angular pieces 2, near band 1 element
   diameter), the Newton closest point, the exact shape derivative once Newton
   slows (``slow_newton`` 0.5, which also recomputes a cheap direction that
-  finds no descent), the preconditioner without its Ca E term
-  (``precond_extension`` 0) and the secant predictor across meshes
+  finds no descent), that switched shape derivative with a cheaper rule
+  than the residual's (``switch_rule`` 1), the preconditioner without its
+  Ca E term (``precond_extension`` 0) and the secant predictor across meshes
   (``mesh_secant`` 1).  What each buys is measured in
   ``data/mesh_options.parquet``, ``data/quadrature.json`` and README.
 
@@ -30,7 +31,8 @@ PRESETS = {
     "0.2": dict(policy={}, options={}),
     "0.3": dict(policy=dict(rim=2, rim_resolve=8.0, aniso_layered=2.0, near_layered=1.0,
                             projection="newton"),
-                options=dict(slow_newton=0.5, precond_extension=0.0, mesh_secant=1)),
+                options=dict(slow_newton=0.5, precond_extension=0.0, mesh_secant=1,
+                             switch_rule=1)),
 }
 DEFAULT_NUMERICS = "0.2"
 ENV = "CAPSCALE_NUMERICS"
