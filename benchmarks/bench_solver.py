@@ -4,6 +4,8 @@ Reports medians over repeats of:
 * one operator assembly and one matrix-free velocity evaluation, and the
   pair-interaction rate, with the assembly time split by quadrature tier (GLL far
   field, singular, near polar, upsampled Gauss),
+* the elastic Jacobian A K of the Newton preconditioner, on that state and
+  on any --states (state files, e.g. a high-Ca one with many tip rings),
 * one continuation step Ca 1 -> 1.25 (Skalak C = 1) from the converged Ca = 1
   state, with the secant predictor through Ca = 0.75 as in a sweep,
 * optionally (--branch) the Ca = 0.25 solve from the sphere, and the C = 1 branch
@@ -25,6 +27,7 @@ import numpy as np
 
 import capscale
 from capscale.dataset import data_dir
+from capscale.solver.newton import elastic_jacobian
 from capscale.solver.quadrature import TIER_NAMES
 from capscale.solver.steady import Problem
 from capscale.solver.stokes import single_layer_apply, single_layer_matrix
@@ -53,6 +56,8 @@ def main():
                     help="a mesh, or the tip policy (default 'auto', the solver's default)")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--branch", action="store_true", help="also time the C=1 branch to Ca=3")
+    ap.add_argument("--states", nargs="*", default=[],
+                    help="state files on which the elastic Jacobian is also timed")
     ap.add_argument("--json", default=None, help="write results to this file")
     a = ap.parse_args()
     res = a.resolution
@@ -86,6 +91,16 @@ def main():
                far_pair_interactions_per_s_matrix=far_pairs / t_far,
                far_pair_interactions_per_s_apply=far_pairs / t_far_apply,
                assembly_by_tier_incl_far_field=split)
+    A = single_layer_matrix(prob.mesh, x, plan)
+    out["elastic_jacobian_s"] = {"start state": dict(
+        nodes=nn, seconds=median_time(partial(elastic_jacobian, prob, x, A), a.repeats))}
+    for path in a.states:
+        st = capscale.load(path)
+        pr = Problem.make(st.law, st.C, st.Ca, st.resolution, st.quadrature)
+        As = single_layer_matrix(pr.mesh, st.x, pr.plan(st.x))
+        out["elastic_jacobian_s"][path] = dict(
+            nodes=pr.mesh.n_nodes,
+            seconds=median_time(partial(elastic_jacobian, pr, st.x, As), a.repeats))
     steps = []
     for _ in range(a.repeats):
         st = capscale.solve("skalak", 1.0, 1.25, resolution=res, initial=base, previous=prev)

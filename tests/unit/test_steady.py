@@ -215,6 +215,27 @@ def test_switch_rule_takes_the_medium_rule_for_the_switched_shape_derivative(mon
     assert np.abs(st1.x - st0.x).max() < 1e-7
 
 
+def test_elastic_jacobian_by_element_blocks_is_the_assembled_product(state_c1):
+    """The element-block product of ``elastic_jacobian`` equals A times the
+    assembled sparse stiffness on the free rows and columns, for any A (a
+    random one here), to round-off."""
+    from capscale.solver import newton
+    from capscale.solver.surface import membrane_stiffness
+
+    st = state_c1
+    prob = Problem.make("skalak", 1.0, st.Ca, st.resolution)
+    N3 = 3 * prob.mesh.n_nodes
+    A = np.random.default_rng(3).standard_normal((N3, N3))
+    fr = prob.mesh.free.ravel()
+    K = membrane_stiffness(prob.mesh, prob.ref, st.x, prob.law, prob.C)
+    want = -(A[fr] @ K[:, fr].toarray()) / (8.0 * np.pi)
+    want[np.diag_indices_from(want)] += 0.5 * st.Ca * np.tile(newton.EXTENSION,
+                                                              prob.mesh.n_nodes)[fr]
+    got = newton.elastic_jacobian(prob, st.x, A, extension=0.5)
+    assert got.shape == want.shape
+    assert np.abs(got - want).max() <= 1e-13 * np.abs(want).max()
+
+
 def test_precond_extension_weighs_only_the_extension_diagonal(state_c1):
     """``precond_extension`` scales the Ca E diagonal of the preconditioner
     and nothing else; the solve reaches the same state with either weight

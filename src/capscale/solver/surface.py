@@ -113,9 +113,10 @@ def membrane_traction(mesh: OctantMesh, ref: Reference, x: np.ndarray, law: str,
     return F / a[:, None]
 
 
-def membrane_stiffness(mesh: OctantMesh, ref: Reference, x: np.ndarray, law: str, C: float):
-    """Sparse exact Jacobian d(Delta f)/dx of :func:`membrane_traction` over all
-    3*nn nodal coordinates (complex-step per element)."""
+def stiffness_blocks(mesh: OctantMesh, ref: Reference, x: np.ndarray, law: str, C: float):
+    """The element blocks of :func:`membrane_stiffness`: a list of (r, B),
+    r the element's 3 n^2 coordinate indices and B the dense block, with
+    K = sum over elements of B placed at rows and columns r."""
     n = mesh.n
     xe_all = np.ascontiguousarray(mesh.gather(x))
     Fe, ae = all_element_loads(xe_all, ref.Ginv, ref.sqrtG, mesh.D, mesh.wq,
@@ -123,7 +124,7 @@ def membrane_stiffness(mesh: OctantMesh, ref: Reference, x: np.ndarray, law: str
     F, a = _assemble(mesh, Fe, ae)
     f = F / a[:, None]
     keep = (~mesh.fixed).astype(float)
-    rows, cols, vals = [], [], []
+    blocks = []
     for e in range(mesh.n_elements):
         jF, ja = element_load_jacobian(xe_all[e], ref.Ginv[e], ref.sqrtG[e], mesh.D, mesh.wq,
                                        get_law(law).kernel_id, float(C))
@@ -133,9 +134,17 @@ def membrane_stiffness(mesh: OctantMesh, ref: Reference, x: np.ndarray, law: str
         # d(F_i / a_i) = dF_i / a_i - f_i da_i / a_i
         blk = (jF - f[g][:, :, None] * ja) / a[g][:, None, None]
         r = (3 * g[:, None] + np.arange(3)[None, :]).ravel()
-        rows.append(np.repeat(r, r.size))
-        cols.append(np.tile(r, r.size))
-        vals.append(blk.reshape(r.size, r.size).ravel())
+        blocks.append((r, blk.reshape(r.size, r.size)))
+    return blocks
+
+
+def membrane_stiffness(mesh: OctantMesh, ref: Reference, x: np.ndarray, law: str, C: float):
+    """Sparse exact Jacobian d(Delta f)/dx of :func:`membrane_traction` over all
+    3*nn nodal coordinates (complex-step per element)."""
+    blocks = stiffness_blocks(mesh, ref, x, law, C)
+    rows = [np.repeat(r, r.size) for r, _ in blocks]
+    cols = [np.tile(r, r.size) for r, _ in blocks]
+    vals = [b.ravel() for _, b in blocks]
     N3 = 3 * mesh.n_nodes
     K = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                       shape=(N3, N3)).tocsr()
