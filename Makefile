@@ -8,7 +8,7 @@ DATA_ABS := $(abspath $(DATA))
 export CAPSCALE_DATA := $(DATA_ABS)
 STAMP   := $(VENV)/.installed
 
-.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data data-next table convergence convergence-hard convergence-orders convergence-tip reach-table branch-ends mesh-options quadrature startup folds stability whole-surface figures book clean
+.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data data-next table convergence convergence-hard edge-curvature convergence-orders convergence-tip reach-table branch-ends mesh-options quadrature startup folds stability whole-surface figures book clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -85,6 +85,7 @@ data: $(STAMP)
 	$(MAKE) table
 	test -f $(DATA)/convergence.parquet || $(MAKE) convergence
 	$(MAKE) convergence-hard
+	test -f $(DATA)/edge_curvature.parquet || $(MAKE) edge-curvature
 	test -f $(DATA)/convergence_orders.parquet || $(MAKE) convergence-orders
 	test -f $(DATA)/quadrature.json || $(MAKE) quadrature
 	test -f $(DATA)/branch_ends.parquet || $(MAKE) branch-ends
@@ -113,20 +114,31 @@ CONV_FINE := auto:12,0.5,30
 endif
 convergence: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python studies/convergence_dataset.py --branches $(CONV_BRANCHES) \
-	    --fine $(CONV_FINE) --jobs 2 --parquet $(DATA)/convergence.parquet
+	    --fine $(CONV_FINE) --jobs 2 --parquet $(DATA)/convergence.parquet \
+	    --save-states build/convergence_states/$(notdir $(DATA))
 
 ## convergence-hard: six states of each hard branch (C = 30 ... 1000, the first and the last
 ## among them) re-solved two orders higher (auto:12; auto:16 for C = 1000, which is on order
 ## 14), with tip elements of half the size and polar order 30, on the branches' own projection
 ## and preconditioner (studies/convergence_dataset.py; resumable)
 HARD_SETTINGS := --options precond_extension=0 slow_newton=0.5 --label fine --sample 6 \
-	--jobs 2 --parquet $(DATA)/convergence_hard.parquet
+	--jobs 2 --parquet $(DATA)/convergence_hard.parquet \
+	--save-states build/convergence_states/$(notdir $(DATA))
 convergence-hard: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python studies/convergence_dataset.py \
 	    --branches skalak_C30 skalak_C100 skalak_C300 \
 	    --fine auto:12,0.5,30,projection=active-set $(HARD_SETTINGS)
 	NUMBA_NUM_THREADS=1 $(BIN)/python studies/convergence_dataset.py --branches skalak_C1000 \
 	    --fine auto:16,0.5,30,projection=active-set $(HARD_SETTINGS)
+
+## edge-curvature: the two estimators of the edge curvatures (the node value at the tip's
+## element corner, and the even fit over a quarter radius that numerics 0.3 reports) on the
+## dataset's states and on their re-solves kept by `make convergence` and `make
+## convergence-hard` in build/convergence_states/ (studies/edge_curvature.py; solves nothing)
+edge-curvature: $(STAMP)
+	$(BIN)/python studies/edge_curvature.py --states $(DATA)/states \
+	    --fine-states build/convergence_states/$(notdir $(DATA)) \
+	    --parquet $(DATA)/edge_curvature.parquet
 
 ## convergence-orders: the order of convergence on the tip policy: Skalak C = 1 at Ca 0.5, 1, 2
 ## at orders 8, 10 (the default), 12 and 14 (same ring rule), each from the previous order's state,

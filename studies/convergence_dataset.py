@@ -24,6 +24,8 @@ C = 1000's order 14), tip elements of half the size, polar order 30
 independent tasks, run by --jobs processes, the most expensive (highest Ca)
 first; each state's rows are merged into the table as it finishes, so an
 interrupted run keeps its rows, and a rerun skips the states already in it.
+``--save-states DIR`` keeps the re-solved states (outside git) so that a
+new measurement can be applied to them without solving again.
 ``make convergence`` runs it for data/convergence.parquet;
 capscale.analysis.convergence compares the two rows of each state.
 """
@@ -32,19 +34,22 @@ import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
+import numpy as np
 from convergence_study import resolve_row, write   # studies/ is on the path as a script
 
 
 def one_state(path: str, fine: str, label: str | None = None,
-              options: dict | None = None) -> list[dict]:
+              options: dict | None = None, save_dir: str | None = None) -> list[dict]:
     """The measurement rows of a dataset state and of its re-solve at ``fine``
-    (labelled ``label``, default ``fine``; solver ``options``)."""
+    (labelled ``label``, default ``fine``; solver ``options``); the re-solved
+    state goes to ``save_dir``/<branch>/<file name> when given."""
     import capscale
     from capscale.analysis.convergence import COARSE
     from capscale.analysis.measure import measure
 
     st = capscale.load(path)
-    row = resolve_row(st, fine, **(options or {}))
+    save = None if save_dir is None else Path(save_dir) / Path(path).parent.name / Path(path).name
+    row = resolve_row(st, fine, save=save, **(options or {}))
     row.update(resolution=label or fine, policy=fine)
     return [dict(measure(st).to_row(), resolution=COARSE, seconds=st.wall_time,
                  newton=st.iterations, gmres=st.linear_iterations), row]
@@ -82,8 +87,20 @@ def main():
                     help="solver options of the fine solves, key=value")
     ap.add_argument("--sample", type=int, default=None,
                     help="only this many states per branch (first and last included)")
+    ap.add_argument("--save-states", default=None, metavar="DIR",
+                    help="write each re-solved state to DIR/<branch>/ (for measuring them "
+                    "again without solving; not committed: a few hundred kB each)")
+    ap.add_argument("--remeasure", action="store_true",
+                    help="solve nothing: measure again the table's rows of these branches, "
+                    "the dataset rows from --states and the fine rows from --save-states "
+                    "(rows whose fine state was not saved are left as they are)")
     a = ap.parse_args()
     label = a.label or a.fine
+    if a.remeasure:
+        if not a.save_states:
+            ap.error("--remeasure reads the fine states from --save-states")
+        remeasure(a, label)
+        return
     options = dict(a.options)
     # one thread per worker, set before numba is first imported (the workers fork from here)
     os.environ.update(NUMBA_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
@@ -110,7 +127,8 @@ def main():
                 tasks.append((st.Ca, str(f)))
     tasks.sort(reverse=True)   # the sharpest tips (the longest solves) first
     with ProcessPoolExecutor(max_workers=a.jobs) as pool:
-        futs = {pool.submit(one_state, p, a.fine, label, options): p for _, p in tasks}
+        futs = {pool.submit(one_state, p, a.fine, label, options, a.save_states): p
+                for _, p in tasks}
         for fut in tqdm(as_completed(futs), total=len(futs), unit="state"):
             new = fut.result()
             write(new, a.parquet, append=True)   # an interrupted run keeps its rows
@@ -119,6 +137,37 @@ def main():
                        f"{r['seconds']:.0f} s, newton {r['newton']}"
                        + ("" if r.get("converged", True) else f" FAILED ({r['reason']})"))
     print(f"{len(tasks)} states -> {a.parquet}")
+
+
+def remeasure(a, label: str):
+    """The table's rows of ``a.branches`` measured again from the states (the
+    solve's own columns, seconds, Newton and GMRES counts, are kept)."""
+    import pandas as pd
+
+    import capscale
+    from capscale.analysis.convergence import COARSE
+    from capscale.analysis.measure import measure
+    from capscale.dataset import data_dir
+
+    root = Path(a.states) if a.states else data_dir() / "states"
+    table = pd.read_parquet(a.parquet)
+    keep = ("resolution", "policy", "seconds", "newton", "gmres")
+    n = 0
+    for b in a.branches:
+        for f in sorted((Path(a.save_states) / b).glob("Ca_*.npz")):
+            fine, coarse = capscale.load(f), capscale.load(root / b / f.name)
+            for st, lab in ((coarse, COARSE), (fine, label)):
+                at = ((table.law == st.law) & np.isclose(table.C, st.C)
+                      & np.isclose(table.Ca, st.Ca) & (table.resolution == lab))
+                if at.sum() != 1 or not st.converged:
+                    continue
+                row = measure(st).to_row()
+                for k, v in row.items():
+                    if k not in keep and k in table.columns:
+                        table.loc[at, k] = v
+                n += 1
+    table.to_parquet(a.parquet, index=False)
+    print(f"{n} rows measured again -> {a.parquet}")
 
 
 if __name__ == "__main__":

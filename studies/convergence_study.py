@@ -84,14 +84,19 @@ def main():
         print(f"{len(rows)} rows -> {a.parquet}")
 
 
-def resolve_row(st, resolution, mesh_size: bool = False, **options) -> dict:
+def resolve_row(st, resolution, mesh_size: bool = False, save=None, **options) -> dict:
     """The measurement row of the state ``st`` re-solved from itself on
     ``resolution`` (labelled with it; solver ``options``), with the seconds
     and the Newton/GMRES counts of that solve (and the mesh's elements and
-    nodes with ``mesh_size``); the failed row when the solve fails."""
+    nodes with ``mesh_size``); the failed row when the solve fails.  With
+    ``save`` (a path) the re-solved state is written there, so that it can be
+    measured again later without solving."""
     t = time.perf_counter()
     f = capscale.solve(st.law, st.C, st.Ca, resolution=resolution, initial=st, **options)
     sec = time.perf_counter() - t
+    if save is not None:
+        Path(save).parent.mkdir(parents=True, exist_ok=True)
+        f.save(save)
     if not f.converged:
         return failed_row(f, resolution, sec)
     row = dict(measure(f).to_row(), resolution=resolution, seconds=sec, newton=f.iterations,

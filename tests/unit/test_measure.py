@@ -30,10 +30,51 @@ def test_ellipsoid_extents_area_curvatures(mesh_default, abc):
     assert r["C_xy"] == pytest.approx(A / B**2, rel=1e-6)
     assert r["C_xz"] == pytest.approx(A / Cz**2, rel=1e-6)
     assert r["C_yz"] == pytest.approx(Cz / B**2, rel=1e-6)   # x = 0 section at the front
-    from capscale.analysis.measure import section_curvature_fit
-    assert section_curvature_fit(mesh_default, x, 2) == pytest.approx(A / B**2, rel=1e-6)
-    assert section_curvature_fit(mesh_default, x, 1) == pytest.approx(A / Cz**2, rel=1e-6)
     assert r["D"] == pytest.approx((A - B) / (A + B), abs=1e-10)
+
+
+@pytest.mark.parametrize("abc", [(1.8, 0.6, 1 / 1.08), (1.0, 1.0, 1.0), (0.8, 1.2, 1.05),
+                                 (3.0, 0.3, 1.0)])
+def test_edge_curvature_fit_on_ellipsoids(abc):
+    """The even fit of the section (the 0.3 estimator) recovers the analytic
+    curvatures of ellipsoids, prolate to oblate, on the order-10 mesh (to
+    3e-5: on the pointed (3, 0.3, 1) the interpolant itself is off by 4e-4 at
+    the tip node, the fit by 1.4e-5)."""
+    from capscale.analysis.measure import edge_curvature
+
+    m = build_mesh(10)
+    A, B, Cz = abc
+    x = m.X * np.array(abc)
+    tip, front = m.node_of("tip"), m.node_of("front")
+    assert edge_curvature(m, x, tip, 2) == pytest.approx(A / B**2, rel=3e-5)
+    assert edge_curvature(m, x, tip, 1) == pytest.approx(A / Cz**2, rel=3e-5)
+    assert edge_curvature(m, x, front, 0) == pytest.approx(Cz / B**2, rel=3e-5)
+    r = measure_shape(m, x, "skalak", 1.0, edge="fit")
+    assert r["C_xy"] == edge_curvature(m, x, tip, 2)
+
+
+def test_edge_curvature_fit_is_robust_to_a_corner_error():
+    """A grid-scale error at the tip (the node next to the tip on the z = 0
+    section moved by 1e-7 of the length, the size of a solve's discretisation
+    error): the node value of C_xy moves by far more than the even fit, which
+    averages the interpolant over a quarter radius."""
+    from capscale.analysis.measure import _section_chain, edge_curvature, section_curvature
+
+    m = build_mesh(10)
+    x = m.X * np.array([2.5, 0.5, 0.8])
+    tip = m.node_of("tip")
+    exact = 2.5 / 0.5**2
+    y = x.copy()
+    nb = _section_chain(m, tip, 2, max_edges=1)[0][1]
+    y[nb, 0] += 1e-7 * 2.5
+    node = abs(section_curvature(m, y, tip, 2) / exact - 1)
+    fit = abs(edge_curvature(m, y, tip, 2) / exact - 1)
+    assert node > 1e-4 and fit < node / 10, (node, fit)
+
+
+def test_edge_estimator_is_checked(mesh_default):
+    with pytest.raises(ValueError, match="node.*fit"):
+        measure_shape(mesh_default, mesh_default.X, "skalak", 1.0, edge="spline")
 
 
 def test_extent_found_off_the_nodes():

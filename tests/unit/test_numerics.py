@@ -17,12 +17,14 @@ from capscale.solver.adaptive import TipPolicy
 from capscale.solver.newton import SolverOptions
 from capscale.sweep import read_spec
 from capscale.dataset import data_dir
+from capscale.solver.numerics import measure_default
 b = {x.name: x for x in read_spec(data_dir() / "sweep.toml")}
 print(json.dumps(dict(auto=TipPolicy.parse("auto").as_dict(),
                       fixed=TipPolicy.parse("auto:12,0.5,30,rim=0").as_dict(),
                       options=SolverOptions().__dict__,
                       c1=b["skalak_C1"].resolution.as_dict(), c1_options=b["skalak_C1"].options,
-                      c1000=b["skalak_C1000"].resolution.as_dict())))
+                      c1000=b["skalak_C1000"].resolution.as_dict(),
+                      edge=measure_default("edge_curvature", "node"))))
 """
 
 
@@ -38,7 +40,7 @@ def probe(name):
 
 def test_the_default_set_is_the_dataset_numerics():
     assert selected({}) == DEFAULT_NUMERICS == "0.2"
-    assert PRESETS["0.2"] == dict(policy={}, options={})
+    assert PRESETS["0.2"] == dict(policy={}, options={}, measure={})
     d = probe(None)
     assert d == probe("0.2")
     p = d["auto"]
@@ -46,6 +48,7 @@ def test_the_default_set_is_the_dataset_numerics():
             p["projection"]) == (0, 0.0, 0.0, 0.0, "gauss-newton")
     assert (d["options"]["slow_newton"], d["options"]["precond_extension"],
             d["options"]["mesh_secant"], d["options"]["switch_rule"]) == (0.0, 1.0, 0, 0)
+    assert d["edge"] == "node"   # the edge curvatures at the element corner, as committed
     # and this process sees the set it was started with
     assert TipPolicy().projection == PRESETS[selected()]["policy"].get("projection",
                                                                        "gauss-newton")
@@ -60,6 +63,7 @@ def test_the_candidate_set_changes_only_its_fields_and_explicit_settings_win():
     for k, v in want["policy"].items():
         assert cand["auto"][k] == v
     assert cand["options"] == {**base["options"], **want["options"]}
+    assert cand["edge"] == want["measure"]["edge_curvature"] == "fit"
     # the order, tip and polar order given in the string stay; rim=0 given wins
     assert cand["fixed"]["order"] == 12 and cand["fixed"]["q_layered"] == 30
     assert cand["fixed"]["rim"] == 0 and cand["fixed"]["projection"] == "newton"

@@ -7,8 +7,12 @@ Lengths in units of a, tensions in units of Gs.
   (bounded quasi-Newton from the element's best node), not read off nodes.
 * D = (Lc - Sc)/(Lc + Sc), area S_B/S_B0 and volume V/V0 by GLL quadrature.
 * Edge curvatures at the tip (fig. 7): C_xy, the curvature of the z = 0 cross
-  section, and C_xz, of the y = 0 section, from the spectral derivatives of the
-  section curve (an element edge lying in the symmetry plane).
+  section, and C_xz, of the y = 0 section (C_yz: the x = 0 section at the
+  front point).  Two estimators of the same curvature: ``"node"``, the
+  spectral second derivative of the section's element edge at the point (an
+  element corner), and ``"fit"``, an even least-squares fit of the section
+  over a quarter radius of curvature (:func:`edge_curvature`).  The numerics
+  set chooses (solver/numerics.py: "node" on 0.2, "fit" on 0.3).
 * Principal tensions (eq. 2.4 / neo-Hookean): tau_L^y, tau_W^y at the top point
   (+y; L along x, W along z), tau_L^z at the front point (+z), and the maximum
   principal tension over the nodes, its location and direction (fig. 6).
@@ -22,6 +26,7 @@ from scipy.optimize import minimize
 
 from ..solver.geometry import OctantMesh, build_mesh
 from ..solver.interpolation import element_point
+from ..solver.numerics import measure_default
 from ..solver.spectral import lagrange_matrix
 from ..solver.state import State, StateFileError
 from ..solver.surface import Reference, gauss_surface, membrane_state
@@ -103,27 +108,114 @@ def section_curvature(mesh: OctantMesh, x: np.ndarray, node: int, plane_axis: in
     return float(sign * kappa)
 
 
-def section_curvature_fit(mesh: OctantMesh, x: np.ndarray, plane_axis: int, h: float = 0.005,
-                          samples: int = 4001, degree: int = 4) -> float:
-    """Line curvature at the tip (+x) of the cross-section x_plane_axis = 0
-    from a local fit: the section's element edge is sampled densely, mirrored
-    across the tip, and x(u) (u the other in-plane coordinate) is fitted by a
-    polynomial of ``degree`` over |u| < h; the curvature is -2 times the u^2
-    coefficient.  Unlike :func:`section_curvature` (the spectral second
-    derivative at the tip node, an element corner), it averages the
-    interpolant over a window of width 2h.  Not used for the dataset's
-    C_xy, C_xz; see experiments/edge_curvature_fit.py."""
-    tip = int(np.argmax(mesh.X[:, 0]))
-    _, ed = _section_edge(mesh, tip, plane_axis)
-    P = lagrange_matrix(mesh.xi, np.linspace(-1.0, 1.0, samples)) @ x[ed]
-    other = 1 if plane_axis == 2 else 2
-    u = np.concatenate([P[:, other], -P[:, other]])
-    xs = np.concatenate([P[:, 0], P[:, 0]])
-    sel = np.abs(u) < h
-    if sel.sum() < 2 * (degree + 1):
-        raise MeasurementError(f"section fit: {int(sel.sum())} samples within |u| < {h}; "
-                               "widen h")
-    return float(-2.0 * np.polyfit(u[sel], xs[sel], degree)[-3])
+# edge_curvature: half-width of the fitted part of the section, in radii of
+# curvature, and the number of even powers fitted (u^0, u^2, ..., u^8).
+# Measured on ellipsoids on the order-10 mesh: the truncation of the fit is
+# <= 2e-6 with these (5e-5 with four powers on an oblate end, where the
+# quarter radius is a third of the semi-axis across; 3e-4 with a half radius)
+EDGE_WINDOW = 0.25
+EDGE_TERMS = 5
+EDGE_METHODS = ("node", "fit")
+
+
+def _section_chain(mesh: OctantMesh, node: int, plane_axis: int, max_edges: int = 8):
+    """The element edges lying in the plane x_plane_axis = 0 that follow one
+    another from ``node``, each as node indices in the direction away from it."""
+    edges = []
+    for e in range(mesh.n_elements):
+        c = mesh.conn[e]
+        edges += [ed for ed in (c[:, 0], c[:, -1], c[0, :], c[-1, :])
+                  if np.all(mesh.fixed[ed, plane_axis])]
+    chain, cur, used = [], node, set()
+    while len(chain) < max_edges:
+        for i, ed in enumerate(edges):
+            if i not in used and cur in (ed[0], ed[-1]):
+                used.add(i)
+                chain.append(ed if ed[0] == cur else ed[::-1])
+                cur = chain[-1][-1]
+                break
+        else:
+            break
+    if not chain:
+        raise MeasurementError(f"no element edge through node {node} in plane "
+                               f"{AXES[plane_axis]}=0")
+    return chain
+
+
+def _section_samples(mesh: OctantMesh, x: np.ndarray, chain, axis: int, other: int,
+                     h: float, samples: int):
+    """(u, w) on the section chain from its first point out to u = h:
+    ``samples`` points per edge, uniform in the edge parameter over the part
+    of the edge that reaches h; u = |x_other - x_other(0)| and w the outward
+    displacement along ``axis`` (<= 0 on a convex section)."""
+    p0 = x[chain[0][0]]
+    sign = np.sign(p0[axis])
+    probe = np.linspace(-1.0, 1.0, 4 * samples)
+    Lp = lagrange_matrix(mesh.xi, probe)
+    us, ws = [], []
+    for ed in chain:
+        up = np.abs(Lp @ x[ed][:, other] - p0[other])
+        if up[0] >= h:
+            break
+        beyond = np.nonzero(up > h)[0]
+        t1 = probe[beyond[0]] if len(beyond) else 1.0
+        P = lagrange_matrix(mesh.xi, np.linspace(-1.0, t1, samples)) @ x[ed]
+        u = np.abs(P[:, other] - p0[other])
+        keep = u <= h
+        us.append(u[keep])
+        ws.append((P[keep, axis] - p0[axis]) * sign)
+        if len(beyond):
+            break
+    return np.concatenate(us), np.concatenate(ws)
+
+
+def edge_curvature(mesh: OctantMesh, x: np.ndarray, node: int, plane_axis: int,
+                   window: float = EDGE_WINDOW, samples: int = 400,
+                   terms: int = EDGE_TERMS) -> float:
+    """Line curvature at the symmetry point ``node`` (tip or front) of the
+    cross-section x_plane_axis = 0, by an even fit (positive where convex).
+
+    The section is symmetric about the point: along the point's own axis n,
+    x_n(u) = x_n(0) - C u^2 / 2 + O(u^4), u the other in-plane coordinate.
+    x_n(u) is fitted by least squares (weights du) with the even powers
+    u^0 ... u^8 to the interpolant sampled along the element edges from the
+    point, over 0 <= u <= h with h = ``window`` / |C| (iterated from the node
+    value; at most the extent of the edges, up to where u stops growing); C is
+    minus twice the u^2 coefficient.
+
+    Why not the node value (:func:`section_curvature`): the second derivative
+    at an element corner amplifies the grid-scale error of the node positions
+    by about n^4 / h_e^2, and the tip elements are graded for the sharper of
+    the two sections, so the other one sees elements far smaller than its
+    radius (measured, numerics 0.3: C = 0.5, Ca = 8.5, C_xz 92.2 at the node
+    where the curvature is 116.5 from 1/8 of the element on; re-solved finer,
+    the node value moves by 3e-3 ... 8e-3 where the fit moves by <= 1.4e-4 on
+    the branch states tried, studies/edge_curvature.py)."""
+    p0 = x[node]
+    axis = int(np.argmax(np.abs(p0)))
+    other = 3 - axis - plane_axis
+    if other in (axis, plane_axis):
+        raise MeasurementError(f"node {node} is not on an axis in plane {AXES[plane_axis]}=0")
+    chain = _section_chain(mesh, node, plane_axis)
+    # how far u grows along the chain (the section turns back beyond its extremum)
+    L = lagrange_matrix(mesh.xi, np.linspace(-1.0, 1.0, samples))
+    u_all = np.concatenate([np.abs(L @ x[ed][:, other] - p0[other]) for ed in chain])
+    turn = np.nonzero(np.diff(u_all) < -1e-12 * (1.0 + u_all.max()))[0]
+    extent = u_all[: turn[0] + 1].max() if len(turn) else u_all.max()
+    kappa = section_curvature(mesh, x, node, plane_axis)
+    powers = 2 * np.arange(terms)
+    for _ in range(8):
+        h = min(extent, window / max(abs(kappa), 1e-12))
+        u, w = _section_samples(mesh, x, chain, axis, other, h, samples)
+        du = np.gradient(u)
+        sw = np.sqrt(np.maximum(du, 0.0) + 1e-300)
+        c = np.linalg.lstsq(((u / h)[:, None] ** powers) * sw[:, None], w * sw, rcond=None)[0]
+        new = -2.0 * c[1] / h ** 2
+        done = abs(new - kappa) <= 1e-10 * abs(new) or h == extent
+        kappa = new
+        if done:
+            break
+    return float(kappa)
 
 
 def surface_integrals(mesh: OctantMesh, x: np.ndarray, q: int | None = None):
@@ -216,10 +308,16 @@ def _tension_along(ms: dict, i: int, direction: np.ndarray) -> float:
 
 
 def measure_shape(mesh: OctantMesh, x: np.ndarray, law: str, C: float,
-                  ref: Reference | None = None):
-    """Measure a shape given by octant node positions (no provenance)."""
+                  ref: Reference | None = None, edge: str | None = None):
+    """Measure a shape given by octant node positions (no provenance).
+    ``edge``: the estimator of the edge curvatures, "node" or "fit" (default:
+    the numerics set's)."""
     if not np.all(np.isfinite(x)):
         raise MeasurementError("node positions contain NaN or infinity")
+    edge = edge or measure_default("edge_curvature", "node")
+    if edge not in EDGE_METHODS:
+        raise ValueError(f"edge curvature estimator must be one of {EDGE_METHODS}, got {edge!r}")
+    curvature = section_curvature if edge == "node" else edge_curvature
     ref = ref or Reference.of(mesh)
     ext = [extent(mesh, x, a) for a in range(3)]
     area, vol = surface_integrals(mesh, x)
@@ -233,8 +331,8 @@ def measure_shape(mesh: OctantMesh, x: np.ndarray, law: str, C: float,
         D=(ext[0][0] - ext[1][0]) / (ext[0][0] + ext[1][0]),
         Lc_point=tuple(ext[0][1]), Sc_point=tuple(ext[1][1]), Wc_point=tuple(ext[2][1]),
         area_ratio=area / (4 * np.pi), volume_ratio=vol / (4 * np.pi / 3),
-        C_xy=section_curvature(mesh, x, tip, 2), C_xz=section_curvature(mesh, x, tip, 1),
-        C_yz=section_curvature(mesh, x, front, 0),
+        C_xy=curvature(mesh, x, tip, 2), C_xz=curvature(mesh, x, tip, 1),
+        C_yz=curvature(mesh, x, front, 0),
         tau_L_y=_tension_along(ms, top, ex), tau_W_y=_tension_along(ms, top, ez),
         tau_L_z=_tension_along(ms, front, ex),
         tau_W_z=_tension_along(ms, front, ey),

@@ -17,7 +17,9 @@ file's keys) wins over the set.
   finds no descent), that switched shape derivative with a cheaper rule
   than the residual's (``switch_rule`` 1), the preconditioner without its
   Ca E term (``precond_extension`` 0) and the secant predictor across meshes
-  (``mesh_secant`` 1).  What each buys is measured in
+  (``mesh_secant`` 1); and the edge curvatures measured by an even fit of
+  the section over a quarter radius instead of at the element corner
+  (``edge_curvature = "fit"``, analysis/measure.py).  What each buys is measured in
   ``data/mesh_options.parquet``, ``data/quadrature.json`` and README.
 
 The variable is read once, when capscale is imported (a sweep's worker
@@ -28,11 +30,12 @@ from __future__ import annotations
 import os
 
 PRESETS = {
-    "0.2": dict(policy={}, options={}),
+    "0.2": dict(policy={}, options={}, measure={}),
     "0.3": dict(policy=dict(rim=2, rim_resolve=8.0, aniso_layered=2.0, near_layered=1.0,
                             projection="newton"),
                 options=dict(slow_newton=0.5, precond_extension=0.0, mesh_secant=1,
-                             switch_rule=1)),
+                             switch_rule=1),
+                measure=dict(edge_curvature="fit")),
 }
 DEFAULT_NUMERICS = "0.2"
 ENV = "CAPSCALE_NUMERICS"
@@ -65,3 +68,9 @@ def policy_default(field: str, value):
 def option_default(field: str, value):
     """The solver options' default of ``field`` under the selected set."""
     return PRESETS[NUMERICS]["options"].get(field, value)
+
+
+def measure_default(field: str, value):
+    """The measurements' default of ``field`` under the selected set (the
+    estimator of the edge curvatures, analysis/measure.py)."""
+    return PRESETS[NUMERICS]["measure"].get(field, value)
