@@ -894,14 +894,77 @@ def figure20(table, data=None):
     return fig
 
 
+def figure21(table, data=None):
+    """Beyond the paper: how the edge curvatures are measured.  (a) The line
+    curvature along the y = 0 section from the tip of the sharpest C = 0.5
+    state in the dataset, element by element, with the node value at the tip
+    (the spectral second derivative at the element corner) and the even fit
+    over a quarter radius (analysis.measure.edge_curvature).  (b) How much each
+    estimator moves when a state is re-solved finer (data/edge_curvature.parquet,
+    studies/edge_curvature.py)."""
+    import pandas as pd
+
+    from .analysis.measure import EDGE_WINDOW, edge_curvature, section_curvature, section_profile
+    from .dataset import data_dir
+
+    fig, axs = plt.subplots(1, 2, figsize=(12, 4.4))
+    r = select_branch(table, "skalak", 0.5)
+    ax = axs[0]
+    if r.empty:
+        ax.text(0.5, 0.5, "no C = 0.5 states", ha="center", transform=ax.transAxes)
+    else:
+        st = state_of(table, "skalak", 0.5, float(r["Ca"].max()), data)
+        tip = st.mesh.node_of("tip")
+        s, k, ends = section_profile(st.mesh, st.x, tip, 1)
+        fit, node = edge_curvature(st.mesh, st.x, tip, 1), section_curvature(st.mesh, st.x, tip, 1)
+        first = s[1]
+        ax.semilogx(np.maximum(s, first / 3), k, ".-", ms=2.5, lw=0.8, color="0.25",
+                    label="curvature of each element's interpolant")
+        for e in ends[:-1]:
+            ax.axvline(e, color="0.85", lw=0.8, zorder=0)
+        ax.plot([first / 3], [node], "v", ms=9, color="tab:red",
+                label=f"node value (the tip, s = 0): {node:.4g}")
+        ax.hlines(fit, first / 3, EDGE_WINDOW / fit, color="tab:blue", lw=2.5,
+                  label=f"even fit over a quarter radius: {fit:.4g}")
+        ax.set_xlim(first / 4, ends[min(3, len(ends) - 1)])
+        ax.set_xlabel("arc length from the tip along the y = 0 section")
+        ax.set_ylabel("line curvature")
+        ax.set_title(f"(a) C = 0.5, Ca = {st.Ca:g}: $\\mathcal{{C}}_{{xz}}$ at the tip "
+                     "(grey lines: element edges)", fontsize=10)
+        ax.legend(frameon=False, fontsize=8.5, loc="lower left")
+    ax = axs[1]
+    f = data_dir(data) / "edge_curvature.parquet"
+    if not f.is_file():
+        ax.text(0.5, 0.5, "no estimator study in this dataset\n(make edge-curvature)",
+                ha="center", va="center", transform=ax.transAxes)
+        ax.set_axis_off()
+    else:
+        t = pd.read_parquet(f)
+        lo = 1e-8
+        for q, mk in (("C_xy", "o"), ("C_xz", "s"), ("C_yz", "^")):
+            g = t[t["quantity"] == q]
+            ax.loglog(g["node_change"].clip(lower=lo), g["fit_change"].clip(lower=lo), mk,
+                      ms=4, mfc="none", label=f"{q} ({len(g)} states)")
+        ax.plot([lo, 1], [lo, 1], color="0.6", lw=0.8, label="equal change")
+        ax.axhline(1e-2, color="0.6", lw=0.8, ls="--")
+        ax.axvline(1e-2, color="0.6", lw=0.8, ls="--")
+        ax.set_xlabel("node value: |dataset / finer − 1|")
+        ax.set_ylabel("even fit: |dataset / finer − 1|")
+        ax.set_title("(b) change on re-solving finer (dashed: 1 %)", fontsize=10)
+        ax.legend(frameon=False, fontsize=8.5, loc="upper left")
+    fig.suptitle("Beyond the paper: the edge curvature at the tip, two estimators")
+    fig.tight_layout()
+    return fig
+
+
 FIGURES = {f"figure{k}": f for k, f in enumerate(
     [figure1, figure2, figure3, figure4, figure5, figure6, figure7, figure8, figure9,
      figure10, figure11, figure12, figure13, figure14, figure15, figure16, figure17,
-     figure18, figure19, figure20],
+     figure18, figure19, figure20, figure21],
     start=1)}
-PAPER_FIGURES = [f"figure{k}" for k in range(1, 12)]   # figures 12-20 are beyond the paper
+PAPER_FIGURES = [f"figure{k}" for k in range(1, 12)]   # figures 12-21 are beyond the paper
 NEEDS_STATES = {"figure3", "figure4", "figure7", "figure8", "figure13",
-                "figure17", "figure18", "figure19", "figure20"}   # also read data/
+                "figure17", "figure18", "figure19", "figure20", "figure21"}   # also read data/
 
 
 def make_all(out="figures", data=None, only=None) -> list[Path]:

@@ -72,6 +72,21 @@ def test_edge_curvature_fit_is_robust_to_a_corner_error():
     assert node > 1e-4 and fit < node / 10, (node, fit)
 
 
+def test_section_profile_of_an_ellipse():
+    """The curvature along the y = 0 section of a prolate ellipsoid, from the
+    tip: the analytic A / C^2 at the tip, falling monotonically to the
+    front's C / A^2 a quarter perimeter away."""
+    from capscale.analysis.measure import section_profile
+
+    m = build_mesh(10)
+    A, Cz = 2.5, 0.8
+    s, k, ends = section_profile(m, m.X * np.array([A, 0.5, Cz]), m.node_of("tip"), 1)
+    assert k[0] == pytest.approx(A / Cz**2, rel=1e-3)
+    assert k[-1] == pytest.approx(Cz / A**2, rel=1e-3)
+    assert np.all(np.diff(s) >= 0) and s[-1] == pytest.approx(ends[-1])
+    assert np.all(np.diff(k) < 1e-4 * k[0])   # (the element junction: +1.3e-4 absolute)
+
+
 def test_edge_estimator_is_checked(mesh_default):
     with pytest.raises(ValueError, match="node.*fit"):
         measure_shape(mesh_default, mesh_default.X, "skalak", 1.0, edge="spline")

@@ -142,6 +142,29 @@ def _section_chain(mesh: OctantMesh, node: int, plane_axis: int, max_edges: int 
     return chain
 
 
+def section_profile(mesh: OctantMesh, x: np.ndarray, node: int, plane_axis: int,
+                    samples: int = 60, max_edges: int = 6):
+    """Line curvature along the section x_plane_axis = 0 from ``node``, element
+    edge by element edge (the spectral derivatives of each edge's interpolant):
+    arc length s, curvature, and the arc length at each edge's end."""
+    from ..solver.spectral import lagrange_matrix as lm
+
+    t = np.linspace(-1.0, 1.0, samples)
+    L = lm(mesh.xi, t)
+    s0, ss, ks, ends = 0.0, [], [], []
+    for ed in _section_chain(mesh, node, plane_axis, max_edges):
+        d1 = mesh.D @ x[ed]
+        d2 = mesh.D @ d1
+        a, b = L @ d1, L @ d2
+        speed = np.linalg.norm(a, axis=1)
+        ks.append(np.linalg.norm(np.cross(a, b), axis=1) / speed**3)
+        seg = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(t))])
+        ss.append(s0 + seg)
+        s0 += seg[-1]
+        ends.append(s0)
+    return np.concatenate(ss), np.concatenate(ks), np.array(ends)
+
+
 def _section_samples(mesh: OctantMesh, x: np.ndarray, chain, axis: int, other: int,
                      h: float, samples: int):
     """(u, w) on the section chain from its first point out to u = h:
