@@ -64,6 +64,8 @@ def test_the_candidate_set_changes_only_its_fields_and_explicit_settings_win():
         assert cand["auto"][k] == v
     assert cand["options"] == {**base["options"], **want["options"]}
     assert cand["edge"] == want["measure"]["edge_curvature"] == "fit"
+    from capscale.solver.newton import CUT_SWITCH
+    assert want["options"]["cut_switch"] == CUT_SWITCH and base["options"]["cut_switch"] == 0.0
     # the order, tip and polar order given in the string stay; rim=0 given wins
     assert cand["fixed"]["order"] == 12 and cand["fixed"]["q_layered"] == 30
     assert cand["fixed"]["rim"] == 0 and cand["fixed"]["projection"] == "newton"

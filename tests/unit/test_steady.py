@@ -215,6 +215,36 @@ def test_switch_rule_takes_the_medium_rule_for_the_switched_shape_derivative(mon
     assert np.abs(st1.x - st0.x).max() < 1e-7
 
 
+def test_cut_switch_takes_the_accurate_shape_derivative_after_a_cut_step(monkeypatch):
+    """With ``cut_switch`` > 0, a step the line search had to cut (here every
+    cheap direction is twice too long: the cheap J v halved) switches the
+    shape derivative to the accurate rule, below the threshold; without it
+    (and without ``slow_newton``) the cheap one is kept to the end.  Both
+    reach the same state."""
+    import capscale.solver.newton as newton
+    from capscale.solver.quadrature import JACOBIAN_RULE
+
+    start = capscale.solve("skalak", 1.0, 0.3, resolution=8)
+    exact = newton.Newton.jacobian_action
+    accurate = []
+
+    def halved_when_cheap(self, z, info, plan):
+        jv = exact(self, z, info, plan)
+        if plan.rule == JACOBIAN_RULE:
+            return lambda v: 0.5 * jv(v)
+        accurate.append(plan.rule)
+        return jv
+
+    monkeypatch.setattr(newton.Newton, "jacobian_action", halved_when_cheap)
+    kw = dict(resolution=8, initial=start, max_newton=40, tol=1e-9, slow_newton=0.0)
+    st0 = capscale.solve("skalak", 1.0, 0.4, cut_switch=0.0, **kw)
+    assert st0.converged and not accurate, st0.reason
+    st1 = capscale.solve("skalak", 1.0, 0.4, cut_switch=1.0, **kw)
+    assert st1.converged and accurate, st1.reason
+    assert st1.iterations < st0.iterations
+    assert np.abs(st1.x - st0.x).max() < 1e-7
+
+
 def test_elastic_jacobian_by_element_blocks_is_the_assembled_product(state_c1):
     """The element-block product of ``elastic_jacobian`` equals A times the
     assembled sparse stiffness on the free rows and columns, for any A (a

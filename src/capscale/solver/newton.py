@@ -87,6 +87,16 @@ RESCUE_HALVINGS = 3
 # equal the committed one to 1.4e-8 in max|x| (the rule moves the path, not
 # the zero).
 SWITCH_RULE = QuadratureRule(near=0.45, polar=0.1, q=12, q_up=14)
+# ``cut_switch`` of numerics 0.3: the switch to the accurate shape derivative
+# also once the line search had to cut a step at max|u| <= this.  Measured on
+# the sweep's step C = 1, Ca 6.5 -> 7 (4 tip rings, 1171 nodes, secant through
+# 6.0): every cheap direction from max|u| = 8.6e-4 on overshot (steps cut to
+# 1/4 and 1/2, |dz| 4.8e-3 where the converged correction is 6.6e-4), the
+# slow_newton rule never fired (it looks at full steps only), the solve
+# stagnated at 2.9e-4 and the continuation took waypoints: 22 Newton, 284
+# GMRES, 1342 s; with the switch 4 Newton, 42 GMRES, 708 s, the same state to
+# 9.6e-9 (one thread, both beside two other solves)
+CUT_SWITCH = 1e-3
 # residual to which intermediate continuation states (waypoints) are solved
 WAYPOINT_TOL = 1e-4
 
@@ -115,9 +125,12 @@ class SolverOptions:
     of a continuation from a neighbour also takes a ``previous`` state on
     another mesh, resampled onto the target one (0: only a state on the same
     mesh, the path of numerics 0.2).  ``switch_rule`` = 1: the switched shape
-    derivative takes SWITCH_RULE (0: the residual's rule).  The defaults of
-    ``slow_newton``, ``precond_extension``, ``mesh_secant`` and ``switch_rule``
-    come from ``$CAPSCALE_NUMERICS`` (solver/numerics.py)."""
+    derivative takes SWITCH_RULE (0: the residual's rule).  ``cut_switch``
+    > 0: the shape derivative switches as well once a step had to be cut by
+    the line search at max|u| <= cut_switch G a (a cheap direction that
+    overshoots near convergence; 0: never).  The defaults of
+    ``slow_newton``, ``precond_extension``, ``mesh_secant``, ``switch_rule`` and
+    ``cut_switch`` come from ``$CAPSCALE_NUMERICS`` (solver/numerics.py)."""
 
     tol: float = 1e-6
     vol_tol: float = 1e-6
@@ -132,13 +145,15 @@ class SolverOptions:
     leak_tol: float = 0.0
     mesh_secant: int = option_default("mesh_secant", 0)
     switch_rule: int = option_default("switch_rule", 0)
+    cut_switch: float = option_default("cut_switch", 0.0)
 
     # (low, high) of each field, both inclusive
     _BOUNDS = dict(tol=(1e-13, 1e-2), vol_tol=(1e-13, 1e-2), max_newton=(1, 200),
                    gmres_tol=(1e-10, 0.5), ca_step=(1e-6, 100.0), prestretch=(1.0, 2.0),
                    direct_ca=(0.0, 100.0), min_step_fraction=(1e-9, 1.0),
                    slow_newton=(0.0, 1.0), precond_extension=(0.0, 1.0),
-                   leak_tol=(0.0, 1e-2), mesh_secant=(0, 1), switch_rule=(0, 1))
+                   leak_tol=(0.0, 1e-2), mesh_secant=(0, 1), switch_rule=(0, 1),
+                   cut_switch=(0.0, 1.0))
 
     def __post_init__(self):
         for f in fields(self):
@@ -459,6 +474,8 @@ class Newton:
             h = self.history
             if (self.opt.slow_newton > 0.0 and self._last_alpha == 1.0
                     and h[-1] > self.opt.slow_newton * h[-2]):
+                self.exact_shape_derivative = True
+            if 0.0 < self._last_alpha < 1.0 and h[-1] <= self.opt.cut_switch:
                 self.exact_shape_derivative = True
             shape_plan = (self.switched_plan(x, plan) if self.exact_shape_derivative
                           else self.shape_plan(x))

@@ -15,7 +15,8 @@ file's keys) wins over the set.
   diameter), the Newton closest point, the exact shape derivative once Newton
   slows (``slow_newton`` 0.5, which also recomputes a cheap direction that
   finds no descent), that switched shape derivative with a cheaper rule
-  than the residual's (``switch_rule`` 1), the preconditioner without its
+  than the residual's (``switch_rule`` 1), and the same switch once a step
+  had to be cut below max|u| = 1e-3 (``cut_switch``), the preconditioner without its
   Ca E term (``precond_extension`` 0) and the secant predictor across meshes
   (``mesh_secant`` 1); and the edge curvatures measured by an even fit of
   the section over a quarter radius instead of at the element corner
@@ -34,7 +35,7 @@ PRESETS = {
     "0.3": dict(policy=dict(rim=2, rim_resolve=8.0, aniso_layered=2.0, near_layered=1.0,
                             projection="newton"),
                 options=dict(slow_newton=0.5, precond_extension=0.0, mesh_secant=1,
-                             switch_rule=1),
+                             switch_rule=1, cut_switch=1e-3),
                 measure=dict(edge_curvature="fit")),
 }
 DEFAULT_NUMERICS = "0.2"
