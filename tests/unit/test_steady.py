@@ -119,6 +119,27 @@ def test_graded_mesh_solves_and_resamples():
     assert np.allclose(via.extents(), gr.extents(), rtol=1e-6)
 
 
+def _spoil_cheap_jacobian(monkeypatch, factor: float) -> list:
+    """Scale every J v of the cheap shape derivative (JACOBIAN_RULE) by
+    ``factor``; returns the list to which the rules of the other (accurate)
+    products are appended as the solves run."""
+    import capscale.solver.newton as newton
+    from capscale.solver.quadrature import JACOBIAN_RULE
+
+    exact = newton.Newton.jacobian_action
+    accurate = []
+
+    def spoiled(self, z, info, plan):
+        jv = exact(self, z, info, plan)
+        if plan.rule == JACOBIAN_RULE:
+            return lambda v: factor * jv(v)
+        accurate.append(plan.rule)
+        return jv
+
+    monkeypatch.setattr(newton.Newton, "jacobian_action", spoiled)
+    return accurate
+
+
 def test_slow_newton_switches_to_the_exact_shape_derivative(monkeypatch):
     """With ``slow_newton``, once a full Newton step gains less than that
     factor the Jacobian products take the shape derivative with the
@@ -127,16 +148,9 @@ def test_slow_newton_switches_to_the_exact_shape_derivative(monkeypatch):
     still converges in a few steps; without the switch (the default so far)
     the same solve stagnates."""
     import capscale.solver.newton as newton
-    from capscale.solver.quadrature import JACOBIAN_RULE
 
     start = capscale.solve("skalak", 1.0, 0.3, resolution=8)
-    exact = newton.Newton.jacobian_action
-
-    def too_stiff_when_cheap(self, z, info, plan):
-        jv = exact(self, z, info, plan)
-        return (lambda v: 4.0 * jv(v)) if plan.rule == JACOBIAN_RULE else jv
-
-    monkeypatch.setattr(newton.Newton, "jacobian_action", too_stiff_when_cheap)
+    _spoil_cheap_jacobian(monkeypatch, 4.0)
     st = capscale.solve("skalak", 1.0, 0.4, resolution=8, initial=start, max_newton=30,
                         slow_newton=newton.RESCUE_SLOW_NEWTON)
     assert st.converged and st.iterations <= 6, (st.reason, st.history)
@@ -151,22 +165,16 @@ def test_a_cheap_direction_without_descent_is_recomputed_with_the_exact_rule(mon
     sign (no descent at all) still converges; without the option the solve
     fails in the line search."""
     import capscale.solver.newton as newton
-    from capscale.solver.quadrature import JACOBIAN_RULE
 
     start = capscale.solve("skalak", 1.0, 0.3, resolution=8)
-    exact = newton.Newton.jacobian_action
+    _spoil_cheap_jacobian(monkeypatch, -1.0)
     trials = []
-
-    def reversed_when_cheap(self, z, info, plan):
-        jv = exact(self, z, info, plan)
-        return (lambda v: -jv(v)) if plan.rule == JACOBIAN_RULE else jv
 
     def counted(self, *a, **kw):
         trials.append(a[-1] if len(a) > 6 else kw.get("halvings"))
         return search(self, *a, **kw)
 
     search = newton.Newton.line_search
-    monkeypatch.setattr(newton.Newton, "jacobian_action", reversed_when_cheap)
     monkeypatch.setattr(newton.Newton, "line_search", counted)
     st = capscale.solve("skalak", 1.0, 0.4, resolution=8, initial=start, max_newton=30,
                         slow_newton=newton.RESCUE_SLOW_NEWTON)
@@ -183,20 +191,9 @@ def test_switch_rule_takes_the_medium_rule_for_the_switched_shape_derivative(mon
     of J v moves the path, not the zero.  The switch is forced as in the test
     above, by a cheap Jacobian of the wrong sign."""
     import capscale.solver.newton as newton
-    from capscale.solver.quadrature import JACOBIAN_RULE
 
     start = capscale.solve("skalak", 1.0, 0.3, resolution=8)
-    exact = newton.Newton.jacobian_action
-    rules = []
-
-    def reversed_when_cheap(self, z, info, plan):
-        jv = exact(self, z, info, plan)
-        if plan.rule == JACOBIAN_RULE:
-            return lambda v: -jv(v)
-        rules.append(plan.rule)
-        return jv
-
-    monkeypatch.setattr(newton.Newton, "jacobian_action", reversed_when_cheap)
+    rules = _spoil_cheap_jacobian(monkeypatch, -1.0)
     kw = dict(resolution=8, initial=start, max_newton=30, tol=1e-9,
               slow_newton=newton.RESCUE_SLOW_NEWTON)
     st0 = capscale.solve("skalak", 1.0, 0.4, switch_rule=0, **kw)
@@ -221,21 +218,8 @@ def test_cut_switch_takes_the_accurate_shape_derivative_after_a_cut_step(monkeyp
     shape derivative to the accurate rule, below the threshold; without it
     (and without ``slow_newton``) the cheap one is kept to the end.  Both
     reach the same state."""
-    import capscale.solver.newton as newton
-    from capscale.solver.quadrature import JACOBIAN_RULE
-
     start = capscale.solve("skalak", 1.0, 0.3, resolution=8)
-    exact = newton.Newton.jacobian_action
-    accurate = []
-
-    def halved_when_cheap(self, z, info, plan):
-        jv = exact(self, z, info, plan)
-        if plan.rule == JACOBIAN_RULE:
-            return lambda v: 0.5 * jv(v)
-        accurate.append(plan.rule)
-        return jv
-
-    monkeypatch.setattr(newton.Newton, "jacobian_action", halved_when_cheap)
+    accurate = _spoil_cheap_jacobian(monkeypatch, 0.5)
     kw = dict(resolution=8, initial=start, max_newton=40, tol=1e-9, slow_newton=0.0)
     st0 = capscale.solve("skalak", 1.0, 0.4, cut_switch=0.0, **kw)
     assert st0.converged and not accurate, st0.reason
