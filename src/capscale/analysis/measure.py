@@ -147,10 +147,8 @@ def section_profile(mesh: OctantMesh, x: np.ndarray, node: int, plane_axis: int,
     """Line curvature along the section x_plane_axis = 0 from ``node``, element
     edge by element edge (the spectral derivatives of each edge's interpolant):
     arc length s, curvature, and the arc length at each edge's end."""
-    from ..solver.spectral import lagrange_matrix as lm
-
     t = np.linspace(-1.0, 1.0, samples)
-    L = lm(mesh.xi, t)
+    L = lagrange_matrix(mesh.xi, t)
     s0, ss, ks, ends = 0.0, [], [], []
     for ed in _section_chain(mesh, node, plane_axis, max_edges):
         d1 = mesh.D @ x[ed]
