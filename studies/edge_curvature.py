@@ -25,11 +25,10 @@ CURVATURES = (("C_xy", "tip", 2), ("C_xz", "tip", 1), ("C_yz", "front", 0))
 def edge_per_window(mesh, x, node, plane_axis, kappa):
     """Extent across the section of the point's first element edge, in units
     of the fit's window EDGE_WINDOW / |kappa|."""
-    from capscale.analysis.measure import EDGE_WINDOW, _section_chain
+    from capscale.analysis.measure import EDGE_WINDOW, _section_chain, section_axes
 
     ed = _section_chain(mesh, node, plane_axis, max_edges=1)[0]
-    axis = int(np.argmax(np.abs(x[node])))
-    other = 3 - axis - plane_axis
+    _, other = section_axes(x, node, plane_axis)
     return float(np.abs(x[ed, other] - x[node, other]).max() * abs(kappa) / EDGE_WINDOW)
 
 

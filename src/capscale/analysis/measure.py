@@ -75,26 +75,10 @@ def extent(mesh: OctantMesh, x: np.ndarray, axis: int):
     return float(val), point, int(e), (float(s), float(t))
 
 
-def _section_edge(mesh: OctantMesh, node: int, plane_axis: int):
-    """An element edge through ``node`` lying in the plane x_plane_axis = 0,
-    as (element, node indices along the edge starting at ``node``)."""
-    for e in range(mesh.n_elements):
-        c = mesh.conn[e]
-        edges = [c[:, 0], c[:, -1], c[0, :], c[-1, :]]
-        for ed in edges:
-            if not np.all(mesh.fixed[ed, plane_axis]):
-                continue
-            if ed[0] == node:
-                return e, ed
-            if ed[-1] == node:
-                return e, ed[::-1]
-    raise MeasurementError(f"no element edge through node {node} in plane {AXES[plane_axis]}=0")
-
-
 def section_curvature(mesh: OctantMesh, x: np.ndarray, node: int, plane_axis: int) -> float:
     """Line curvature at ``node`` of the cross-section with the plane
     x_plane_axis = 0 (positive where the section is convex)."""
-    _, ed = _section_edge(mesh, node, plane_axis)
+    ed = _section_chain(mesh, node, plane_axis, max_edges=1)[0]
     pts = x[ed]
     D = mesh.D
     d1 = D @ pts
@@ -140,6 +124,16 @@ def _section_chain(mesh: OctantMesh, node: int, plane_axis: int, max_edges: int 
         raise MeasurementError(f"no element edge through node {node} in plane "
                                f"{AXES[plane_axis]}=0")
     return chain
+
+
+def section_axes(x: np.ndarray, node: int, plane_axis: int) -> tuple[int, int]:
+    """(the axis the symmetry point ``node`` lies on, the other in-plane axis
+    of the section x_plane_axis = 0: the coordinate u across the point)."""
+    axis = int(np.argmax(np.abs(x[node])))
+    other = 3 - axis - plane_axis
+    if other in (axis, plane_axis):
+        raise MeasurementError(f"node {node} is not on an axis in plane {AXES[plane_axis]}=0")
+    return axis, other
 
 
 def section_profile(mesh: OctantMesh, x: np.ndarray, node: int, plane_axis: int,
@@ -213,10 +207,7 @@ def edge_curvature(mesh: OctantMesh, x: np.ndarray, node: int, plane_axis: int,
     the node value moves by 3e-3 ... 8e-3 where the fit moves by <= 1.4e-4 on
     the branch states tried, studies/edge_curvature.py)."""
     p0 = x[node]
-    axis = int(np.argmax(np.abs(p0)))
-    other = 3 - axis - plane_axis
-    if other in (axis, plane_axis):
-        raise MeasurementError(f"node {node} is not on an axis in plane {AXES[plane_axis]}=0")
+    axis, other = section_axes(x, node, plane_axis)
     chain = _section_chain(mesh, node, plane_axis)
     # how far u grows along the chain (the section turns back beyond its extremum)
     L = lagrange_matrix(mesh.xi, np.linspace(-1.0, 1.0, samples))
