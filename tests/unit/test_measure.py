@@ -87,6 +87,19 @@ def test_section_profile_of_an_ellipse():
     assert np.all(np.diff(k) < 1e-4 * k[0])   # (the element junction: +1.3e-4 absolute)
 
 
+def test_edge_curvature_of_a_corner_is_nan():
+    """A section with a corner at the point (a crease along y = 0, as an
+    unresolved rim looks on the mesh): the fit has no curvature to converge
+    to, and says so with NaN instead of failing."""
+    from capscale.analysis.measure import edge_curvature
+
+    m = build_mesh(10)
+    x = m.X * np.array([1.5, 0.4, 1.0])
+    x[:, 2] -= 0.3 * np.abs(x[:, 1])
+    assert np.isnan(edge_curvature(m, x, m.node_of("front"), 0))
+    assert np.isfinite(edge_curvature(m, x, m.node_of("tip"), 2))
+
+
 def test_edge_estimator_is_checked(mesh_default):
     with pytest.raises(ValueError, match="node.*fit"):
         measure_shape(mesh_default, mesh_default.X, "skalak", 1.0, edge="spline")

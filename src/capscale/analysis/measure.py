@@ -196,7 +196,9 @@ def edge_curvature(mesh: OctantMesh, x: np.ndarray, node: int, plane_axis: int,
     u^0 ... u^8 to the interpolant sampled along the element edges from the
     point, over 0 <= u <= h with h = ``window`` / |C| (iterated from the node
     value; at most the extent of the edges, up to where u stops growing); C is
-    minus twice the u^2 coefficient.
+    minus twice the u^2 coefficient.  NaN where the section has a corner at
+    the point (the interpolant does not resolve the edge there: the fitted
+    curvature grows without bound as the window shrinks).
 
     Why not the node value (:func:`section_curvature`): the second derivative
     at an element corner amplifies the grid-scale error of the node positions
@@ -216,13 +218,23 @@ def edge_curvature(mesh: OctantMesh, x: np.ndarray, node: int, plane_axis: int,
     extent = u_all[: turn[0] + 1].max() if len(turn) else u_all.max()
     kappa = section_curvature(mesh, x, node, plane_axis)
     powers = 2 * np.arange(terms)
+    jumps = 0
     for _ in range(8):
         h = min(extent, window / max(abs(kappa), 1e-12))
         u, w = _section_samples(mesh, x, chain, axis, other, h, samples)
+        if u.size < 2 * terms:
+            return float("nan")
         du = np.gradient(u)
         sw = np.sqrt(np.maximum(du, 0.0) + 1e-300)
         c = np.linalg.lstsq(((u / h)[:, None] ** powers) * sw[:, None], w * sw, rcond=None)[0]
         new = -2.0 * c[1] / h ** 2
+        # a corner at the point (an unresolved edge): the fitted curvature
+        # grows like 1/h as the window shrinks; twice more than 4x in a row
+        # (a resolved section converges in two to four rounds, the first of
+        # which may correct a node value by 5x)
+        jumps = jumps + 1 if abs(new) > 4.0 * abs(kappa) else 0
+        if jumps == 2:
+            return float("nan")
         done = abs(new - kappa) <= 1e-10 * abs(new) or h == extent
         kappa = new
         if done:
