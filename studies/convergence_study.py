@@ -115,17 +115,26 @@ def failed_row(st, resolution, seconds) -> dict:
 
 def write(rows, path, append, key=("law", "C", "Ca", "resolution")):
     """Write the rows (merged into an existing table with ``append``,
-    replacing the old rows whose ``key`` columns match a new row's)."""
+    replacing the old rows whose ``key`` columns match a new row's).  The
+    merge holds a lock on ``path``.lock and the table is replaced atomically,
+    so that several runs can add rows to one table at the same time."""
+    import fcntl
+    import os
+
     import pandas as pd
 
-    table = pd.DataFrame(rows)
-    if append and Path(path).is_file():
-        old = pd.read_parquet(path)
-        key = list(key)
-        keep = ~old.set_index(key).index.isin(table.set_index(key).index)
-        table = pd.concat([old[keep], table], ignore_index=True)
-    table.to_parquet(path, index=False)
-
+    path = Path(path)
+    with open(path.with_name(path.name + ".lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        table = pd.DataFrame(rows)
+        if append and path.is_file():
+            old = pd.read_parquet(path)
+            key = list(key)
+            keep = ~old.set_index(key).index.isin(table.set_index(key).index)
+            table = pd.concat([old[keep], table], ignore_index=True)
+        tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
+        table.to_parquet(tmp, index=False)
+        os.replace(tmp, path)
 
 if __name__ == "__main__":
     main()

@@ -9,9 +9,15 @@ from capscale.solver.state import State
 
 from .test_geometry import _rounded_cone
 
+# the policy without the options a numerics set may switch on (rim strips, the
+# layered rule's pieces and near band, the Newton closest point): the tests of
+# the ring rule state them, so that they hold under every set
+PLAIN = dict(rim=0, rim_resolve=0.0, aniso_layered=0.0, near_layered=0.0,
+             projection="gauss-newton")
+
 
 def test_layers_are_the_fewest_that_resolve_the_curvature():
-    p = TipPolicy()
+    p = TipPolicy(**PLAIN)
     for c in np.geomspace(0.5, 1e5, 40):
         L = p.layers_for(c)
         assert p.tip_size(L) * c <= p.resolve or L == p.max_layers
@@ -66,7 +72,7 @@ def test_solve_adaptive_refines_until_the_tip_is_resolved():
         assert quadrature == ({"q": 25} if resolution.layers >= 2 else None)
         return _cone_state(resolution, Ca, 0.1 * np.exp(-2.0 * Ca))
 
-    p = TipPolicy(order=6)
+    p = TipPolicy(order=6, **PLAIN)
     st = solve_adaptive(fake_solve, "skalak", 1.0, 2.5, p)
     c = tip_curvature(st.mesh, st.x)
     assert p.tip_size(st.resolution.layers) * c <= p.resolve
@@ -83,9 +89,9 @@ def test_solve_adaptive_refines_until_the_tip_is_resolved():
 def test_rim_strips_are_the_fewest_that_resolve_the_rim_curvature():
     from capscale.solver.adaptive import rim_curvature
 
-    fixed = TipPolicy(rim=2)
+    fixed = TipPolicy(rim=2, rim_resolve=0.0)
     assert fixed.strips_for(1e4) == 2 and fixed.resolution(0).rim == 2
-    p = TipPolicy(rim=3, rim_resolve=10.0)
+    p = TipPolicy(**dict(PLAIN, rim=3, rim_resolve=10.0))
     assert p.adaptive_rim and p.resolution(2).rim == 0
     for c in np.geomspace(1.0, 1e4, 30):
         r = p.strips_for(c)
@@ -96,16 +102,18 @@ def test_rim_strips_are_the_fewest_that_resolve_the_rim_curvature():
     assert p.quadrature(2, None, 2) == {"q": 25, "aniso": 4.0}
     assert p.quadrature(2, None, 1) == {"q": 25}
     assert p.quadrature(0, {"q": 30}, 3) == {"q": 30, "aniso": 4.0}
-    assert TipPolicy(q_rim=40, aniso_rim=0.0).quadrature(0, None, 2) == {"q": 40}
+    assert TipPolicy(**dict(PLAIN, q_rim=40, aniso_rim=0.0)).quadrature(0, None, 2) == {"q": 40}
     with pytest.raises(ValueError, match="aniso_rim"):
         TipPolicy(aniso_rim=0.5)
-    # the layered rule and the projection: off by default (the dataset's numerics)
+    # the layered rule and the projection: off in the plain policy, the
+    # numerics set decides the default (test_numerics)
     nxt = TipPolicy.parse("auto:10,aniso_layered=2,near_layered=1,projection=active-set")
     assert nxt.quadrature(1) == {"projection": "active-set"}
     assert nxt.quadrature(2) == {"q": 25, "aniso": 2.0, "near": 1.0, "projection": "active-set"}
     assert nxt.quadrature(0, None, 2) == {"q": 25, "aniso": 4.0, "near": 1.0,
                                            "projection": "active-set"}
-    assert TipPolicy().quadrature(2) == {"q": 25} and TipPolicy().quadrature(1) is None
+    plain = TipPolicy(**PLAIN)
+    assert plain.quadrature(2) == {"q": 25} and plain.quadrature(1) is None
     for bad in ("aniso_layered=0.5", "near_layered=3", "projection=gauss"):
         with pytest.raises(ValueError, match="tip policy"):
             TipPolicy.parse("auto:10," + bad)

@@ -225,7 +225,7 @@ def test_rim_resolution_parsing_policy_and_state_roundtrip(tmp_path):
         with pytest.raises(ValueError):
             Resolution.parse(bad)
     _assert_state_roundtrip(r, tmp_path / "r.npz")
-    p = TipPolicy.parse("auto:12,0.5,rim=2,rim_ratio=0.3")
+    p = TipPolicy.parse("auto:12,0.5,rim=2,rim_ratio=0.3,rim_resolve=0")   # two strips always
     assert (p.order, p.resolve, p.rim, p.rim_ratio) == (12, 0.5, 2, 0.3)
     assert p.resolution(3).rim == 2 and p.admits(p.resolution(0))
     for bad in ("auto:10,rim=2.5", "auto:10,size=1", "auto:rim=1,10", "auto:10,order=12"):

@@ -168,7 +168,12 @@ def test_the_newton_model_holds_the_exact_hessian(pointed_end):
 
 def test_the_newton_plan_has_the_active_set_plans_pairs_and_distances(pointed_end):
     """projection="newton" classifies the same pairs into the same tiers as
-    "active-set" and finds the same distances (to 1e-9 h) on a pointed end."""
+    "active-set" and finds the same distances on a pointed end: never a
+    larger one (it is the better minimiser), and smaller by at most 1e-8 h.
+    (Measured on the 0.3 C = 5, Ca = 6 state: 11 of 46213 distances smaller,
+    the largest by 1.4e-8 = 3.7e-9 h, a pair at distance 0.9 h whose
+    distance is flat along the element edge: the Gauss-Newton stop leaves
+    8e-3 in the parameter there, which costs only its square in distance.)"""
     st = pointed_end
     plans = {name: plan_single_layer(st.mesh, st.x, QuadratureRule.from_dict(
                  {**(st.quadrature or {}), "projection": name}))
@@ -176,4 +181,5 @@ def test_the_newton_plan_has_the_active_set_plans_pairs_and_distances(pointed_en
     a, b = plans["active-set"].rows, plans["newton"].rows
     assert np.array_equal(a[:, [0, 1, 2, 6]], b[:, [0, 1, 2, 6]])
     h = element_sizes(packed_fields(st.mesh, st.x))[a[:, 2].astype(int)]
-    assert np.abs(a[:, 5] - b[:, 5]).max() <= 1e-9 * h.max()
+    gap = a[:, 5] - b[:, 5]
+    assert gap.min() >= -1e-12 * h.max() and gap.max() <= 1e-8 * h.max()

@@ -33,6 +33,14 @@ def test_provenance_and_roundtrip(state_c1, tmp_path):
     p = st.save(tmp_path / "s.npz")
     back = capscale.load(p)
     assert np.array_equal(back.x, st.x) and back.Ca == st.Ca and back.resolution == st.resolution
+    from capscale.solver.numerics import NUMERICS
+    assert st.numerics == NUMERICS and back.numerics == NUMERICS and s["numerics"] == NUMERICS
+    # a file written before the field existed loads with the numerics unrecorded
+    z = np.load(p)
+    meta = json.loads(str(z["meta"]))
+    del meta["numerics"]
+    np.savez(tmp_path / "old.npz", x=z["x"], meta=np.array(json.dumps(meta)))
+    assert capscale.load(tmp_path / "old.npz").numerics == ""
     vtk = st.to_vtk(tmp_path / "s.vtu")
     import meshio
     m = meshio.read(vtk)
@@ -145,8 +153,8 @@ def test_slow_newton_switches_to_the_exact_shape_derivative(monkeypatch):
     factor the Jacobian products take the shape derivative with the
     residual's own rule.  A cheap Jacobian made 4x too stiff (steps 4x too
     short, as the cheap rule's error at pointed tips does in effect) then
-    still converges in a few steps; without the switch (the default so far)
-    the same solve stagnates."""
+    still converges in a few steps; without the switch (and without
+    ``cut_switch``) the same solve stagnates."""
     import capscale.solver.newton as newton
 
     start = capscale.solve("skalak", 1.0, 0.3, resolution=8)
@@ -154,7 +162,8 @@ def test_slow_newton_switches_to_the_exact_shape_derivative(monkeypatch):
     st = capscale.solve("skalak", 1.0, 0.4, resolution=8, initial=start, max_newton=30,
                         slow_newton=newton.RESCUE_SLOW_NEWTON)
     assert st.converged and st.iterations <= 6, (st.reason, st.history)
-    st = capscale.solve("skalak", 1.0, 0.4, resolution=8, initial=start, max_newton=30)
+    st = capscale.solve("skalak", 1.0, 0.4, resolution=8, initial=start, max_newton=30,
+                        slow_newton=0.0, cut_switch=0.0)
     assert not st.converged and "stagnated" in st.reason
 
 
@@ -180,7 +189,8 @@ def test_a_cheap_direction_without_descent_is_recomputed_with_the_exact_rule(mon
                         slow_newton=newton.RESCUE_SLOW_NEWTON)
     assert st.converged and st.iterations <= 6, (st.reason, st.history)
     assert trials[0] == newton.RESCUE_HALVINGS   # the cheap direction: a short search
-    st = capscale.solve("skalak", 1.0, 0.4, resolution=8, initial=start, max_newton=30)
+    st = capscale.solve("skalak", 1.0, 0.4, resolution=8, initial=start, max_newton=30,
+                        slow_newton=0.0, cut_switch=0.0)
     assert not st.converged and "line search failed" in st.reason
 
 

@@ -47,6 +47,7 @@ import scipy.sparse.linalg as spla
 
 from .. import __version__
 from .newton import LINE_SEARCH_HALVINGS, Newton, SolveResult, SolverOptions
+from .numerics import NUMERICS
 from .problem import EXTENSION, V0, Problem
 from .state import State
 from .surface import area_volume
@@ -267,7 +268,8 @@ class Branch:
                      residual=float(point.residual), volume_error=float(point.volume_error),
                      iterations=point.iterations, linear_iterations=point.linear_iterations,
                      wall_time=point.wall_time, version=self.version,
-                     multiplier=point.m / max(point.Ca, 1e-12), quadrature=self.quadrature)
+                     multiplier=point.m / max(point.Ca, 1e-12), quadrature=self.quadrature,
+                     numerics=NUMERICS)
 
     def table(self, measure: bool = True):
         """One row per point (s, Ca, dCa/ds, residual, work; with ``measure``

@@ -35,6 +35,7 @@ from scipy import integrate
 
 from .._version import __version__
 from .newton import PLAN_RENEWAL_MOVE, elastic_jacobian
+from .numerics import NUMERICS
 from .problem import V0, Problem
 from .surface import area_volume, element_geometry, nodal_normals, volume_gradient
 
@@ -143,7 +144,8 @@ class Trajectory:
                      reason=f"evolved to t = {t:g} mu a/Gs"
                             + ("; max|dx/dt| within the steady tolerance" if steady else ""),
                      residual=float(row["residual"]), volume_error=verr, iterations=0,
-                     linear_iterations=0, wall_time=0.0, version=self.version)
+                     linear_iterations=0, wall_time=0.0, version=self.version,
+                     numerics=NUMERICS)
 
     def provenance(self) -> dict:
         return dict(law=self.law, C=self.C, Ca=self.Ca, method=self.method, rtol=self.rtol,

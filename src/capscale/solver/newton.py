@@ -338,6 +338,15 @@ class Newton:
         """The cheap quadrature plan of the shape derivative in J v at x."""
         return cheap_plan(self.p, x)
 
+    def cheap_rule_failing(self) -> bool:
+        """Whether the last step shows the cheap shape derivative failing:
+        a full step that reduced max|u| by less than ``slow_newton``, or a
+        step the line search had to cut at max|u| <= ``cut_switch``."""
+        h, alpha = self.history, self._last_alpha
+        slow = self.opt.slow_newton > 0.0 and alpha == 1.0 and h[-1] > self.opt.slow_newton * h[-2]
+        cut = 0.0 < alpha < 1.0 and h[-1] <= self.opt.cut_switch
+        return slow or cut
+
     def switched_plan(self, x, plan):
         """The plan of the switched (accurate) shape derivative at x: the
         residual's own ``plan``, or with ``switch_rule`` SWITCH_RULE capped
@@ -472,10 +481,7 @@ class Newton:
             if lu is None or self._last_gmres > PRECONDITIONER_REFRESH_GMRES:
                 lu = self.preconditioner(z, info)
             h = self.history
-            if (self.opt.slow_newton > 0.0 and self._last_alpha == 1.0
-                    and h[-1] > self.opt.slow_newton * h[-2]):
-                self.exact_shape_derivative = True
-            if 0.0 < self._last_alpha < 1.0 and h[-1] <= self.opt.cut_switch:
+            if self.cheap_rule_failing():
                 self.exact_shape_derivative = True
             shape_plan = (self.switched_plan(x, plan) if self.exact_shape_derivative
                           else self.shape_plan(x))

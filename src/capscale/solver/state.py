@@ -68,6 +68,7 @@ class State:
     multiplier: float = 0.0  # volume multiplier m / (G a): uniform normal velocity (leak)
     history: list = field(default_factory=list)  # residual per Newton step
     quadrature: dict | None = None  # single-layer rule override (None: the default)
+    numerics: str = ""       # numerics set of the defaults (solver/numerics.py; "": unrecorded)
 
     # ------------------------------------------------------------------
     @property
@@ -94,7 +95,7 @@ class State:
             "volume_multiplier": self.multiplier,
             "iterations": self.iterations, "linear_iterations": self.linear_iterations,
             "wall_time": self.wall_time, "version": self.version,
-            "quadrature": self.quadrature,
+            "numerics": self.numerics, "quadrature": self.quadrature,
         }
 
     def summary_line(self) -> str:
@@ -121,6 +122,8 @@ class State:
         }
         if self.quadrature:
             meta["quadrature"] = self.quadrature
+        if self.numerics:
+            meta["numerics"] = self.numerics
         if path.exists() and not path.is_file():
             raise StateFileError(f"{path}: exists and is not a regular file; not replaced")
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -200,7 +203,8 @@ class State:
                    linear_iterations=integer("linear_iterations"),
                    wall_time=number("wall_time"), version=str(meta["version"]),
                    multiplier=number("multiplier", 0.0, finite=converged),
-                   history=[float(h) for h in hist], quadrature=quad)
+                   history=[float(h) for h in hist], quadrature=quad,
+                   numerics=str(meta.get("numerics", "")))
 
     def to_vtk(self, path, subdivide: bool = True, fields: dict | None = None) -> Path:
         """Export the whole closed surface (all eight octants) for ParaView:

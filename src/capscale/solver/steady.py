@@ -19,6 +19,7 @@ from .continuation import march
 from .geometry import Resolution
 from .interpolation import resample
 from .newton import SolveResult, SolverOptions
+from .numerics import NUMERICS
 from .problem import V0, Problem, velocity
 from .state import State
 from .surface import area_volume
@@ -113,7 +114,7 @@ def solve(law: str = "skalak", C: float = 1.0, Ca: float = 1.0, resolution=None,
                  linear_iterations=out.linear_iterations,
                  wall_time=time.perf_counter() - t0, version=__version__,
                  multiplier=out.m / max(prob.Ca, 1e-12),
-                 history=out.history, quadrature=prob.quadrature)
+                 history=out.history, quadrature=prob.quadrature, numerics=NUMERICS)
 
 
 def _from_sphere(prob, opt, verbose, progress) -> SolveResult:
