@@ -116,14 +116,19 @@ def test_branch_end_is_physical(T, ends, law, C):
 
 
 def test_zero_hardness_end_shows_no_fold(T):
-    """C = 0 stalls near Ca = 1.24 (data/failures.csv) with no sign of a fold:
-    dLc/dCa along the branch does not grow towards the end (at a fold it
-    diverges), so that end is the solver's, not the branch's."""
+    """C = 0 has no fold where its branch stops: dLc/dCa along the branch does
+    not grow towards its last state (at a fold it diverges).  On numerics 0.2
+    the branch stalls near Ca = 1.24 (data/failures.csv), so that end is the
+    solver's; on 0.3 it climbs to its grid's end, Ca = 1.5, past L_c = 3 (the
+    issue's goal), with no failure recorded."""
     from capscale.dataset import load_failures
 
     f = load_failures()
     f = f[(f.law == "skalak") & np.isclose(f.C, 0.0) & (f.direction == "up")]
-    assert len(f) == 1 and "stalled at" in f.reason.iloc[0]
+    if len(f):
+        assert len(f) == 1 and "stalled at" in f.reason.iloc[0]
+    else:
+        assert select_branch(T, "skalak", 0.0).Lc.iloc[-1] >= 3.0
     r = select_branch(T, "skalak", 0.0)
     slope = np.diff(r.Lc.to_numpy()) / np.diff(r.Ca.to_numpy())
     assert slope[-1] <= 1.1 * slope.mean(), slope
