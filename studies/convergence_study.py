@@ -136,5 +136,6 @@ def write(rows, path, append, key=("law", "C", "Ca", "resolution")):
         table.to_parquet(tmp, index=False)
         os.replace(tmp, path)
 
+
 if __name__ == "__main__":
     main()
