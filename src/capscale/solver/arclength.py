@@ -259,6 +259,7 @@ class Branch:
     folds: list = field(default_factory=list)
     reason: str = ""
     version: str = __version__
+    numerics: str = NUMERICS
     tangents: str = "exact"
 
     def state(self, point: BranchPoint) -> State:
@@ -269,7 +270,7 @@ class Branch:
                      iterations=point.iterations, linear_iterations=point.linear_iterations,
                      wall_time=point.wall_time, version=self.version,
                      multiplier=point.m / max(point.Ca, 1e-12), quadrature=self.quadrature,
-                     numerics=NUMERICS)
+                     numerics=self.numerics)
 
     def table(self, measure: bool = True):
         """One row per point (s, Ca, dCa/ds, residual, work; with ``measure``

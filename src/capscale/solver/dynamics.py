@@ -126,6 +126,7 @@ class Trajectory:
     frames: list = field(default_factory=list)   # (t, resolution, x) at each output
     stats: dict = field(default_factory=dict)
     version: str = __version__
+    numerics: str = NUMERICS
 
     def frame_state(self, i: int):
         """Frame i as a :class:`~capscale.solver.state.State` (for VTK export,
@@ -145,7 +146,7 @@ class Trajectory:
                             + ("; max|dx/dt| within the steady tolerance" if steady else ""),
                      residual=float(row["residual"]), volume_error=verr, iterations=0,
                      linear_iterations=0, wall_time=0.0, version=self.version,
-                     numerics=NUMERICS)
+                     numerics=self.numerics)
 
     def provenance(self) -> dict:
         return dict(law=self.law, C=self.C, Ca=self.Ca, method=self.method, rtol=self.rtol,
