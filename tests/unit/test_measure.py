@@ -178,3 +178,12 @@ def test_real_state_invariant_under_resampling_and_cli(tmp_path):
     p = subprocess.run([sys.executable, "-m", "capscale.cli", "measure", str(fpath)],
                        capture_output=True, text=True)
     assert p.returncode != 0 and "did not converge" in p.stderr and not p.stdout
+    # the edge estimator is the one of the state's recorded numerics set, whatever the
+    # process's (0.2: the node value at the element corner, 0.3: the even fit)
+    mesh = build_mesh(st.resolution)
+    for numerics, edge in (("0.2", "node"), ("0.3", "fit")):
+        m = measure(State(**{**st.__dict__, "numerics": numerics}))
+        assert m.numerics == numerics
+        assert m.C_xy == measure_shape(mesh, st.x, "skalak", 1.0, edge=edge)["C_xy"], numerics
+    assert (measure(State(**{**st.__dict__, "numerics": "0.2"})).C_xy
+            != measure(State(**{**st.__dict__, "numerics": "0.3"})).C_xy)

@@ -270,6 +270,7 @@ class Measurements:
     residual: float
     volume_error: float
     version: str
+    numerics: str            # the numerics set the state was solved on ("": unrecorded)
     newton_iterations: int   # of the solve that made the state (its last continuation step)
     gmres_iterations: int
     wall_time: float         # seconds of that solve
@@ -378,7 +379,9 @@ def measure(state) -> Measurements:
     if not state.converged:
         raise MeasurementError(f"state did not converge ({state.reason}): nothing to measure")
     mesh = build_mesh(state.resolution)
-    vals = measure_shape(mesh, state.x, state.law, state.C)
+    # the edge estimator of the state's own numerics set (the process's when unrecorded)
+    edge = measure_default("edge_curvature", "node", numerics=state.numerics or None)
+    vals = measure_shape(mesh, state.x, state.law, state.C, edge=edge)
     r = state.resolution
     return Measurements(law=state.law, C=state.C, Ca=state.Ca, order=r.order, nsub=r.nsub,
                         tip_factor=r.tip, layers=r.layers,
@@ -386,6 +389,6 @@ def measure(state) -> Measurements:
                         rim_ratio=r.rim_ratio if r.rim else float("nan"),
                         converged=state.converged, residual=state.residual,
                         volume_error=state.volume_error, version=state.version,
-                        newton_iterations=state.iterations,
+                        numerics=state.numerics, newton_iterations=state.iterations,
                         gmres_iterations=state.linear_iterations, wall_time=state.wall_time,
                         **vals)

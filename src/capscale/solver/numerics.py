@@ -71,7 +71,10 @@ def option_default(field: str, value):
     return PRESETS[NUMERICS]["options"].get(field, value)
 
 
-def measure_default(field: str, value):
-    """The measurements' default of ``field`` under the selected set (the
-    estimator of the edge curvatures, analysis/measure.py)."""
-    return PRESETS[NUMERICS]["measure"].get(field, value)
+def measure_default(field: str, value, numerics: str | None = None):
+    """The measurements' default of ``field`` (the estimator of the edge
+    curvatures, analysis/measure.py) under the set ``numerics`` (a state's
+    recorded set), or under the selected set when that is None, empty or
+    unknown (a state file that does not record its set)."""
+    name = numerics if numerics in PRESETS else NUMERICS
+    return PRESETS[name]["measure"].get(field, value)
