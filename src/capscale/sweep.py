@@ -38,7 +38,7 @@ import os
 import sys
 import time
 import tomllib
-from contextlib import contextmanager
+from contextlib import contextmanager, redirect_stdout
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -271,12 +271,35 @@ def _finished_state(branch: Branch, path: Path, Ca: float):
     return st
 
 
+def _logged_solve(branch: Branch, out: Path, Ca: float, initial, previous, verbose: bool):
+    """One solve of a branch point, its Newton progress appended to the
+    branch's solve log (:data:`SOLVE_LOG`)."""
+    from .solver.steady import solve
+
+    log_path = out / branch.name / SOLVE_LOG
+    log_path.parent.mkdir(parents=True, exist_ok=True)
+    with open(log_path, "a", buffering=1) as log:
+        start = ("the sphere" if initial is None else f"Ca = {initial.Ca:g} ({initial.law}"
+                 + ("" if initial.C == branch.C else f", C = {initial.C:g}") + ")")
+        log.write(f"[{time.strftime('%Y-%m-%d %H:%M:%S')}] {branch.name} Ca = {Ca:g}: "
+                  f"solving from {start}\n")
+        with redirect_stdout(log):
+            st = solve(branch.law, branch.C, Ca, resolution=branch.resolution, initial=initial,
+                       previous=previous, verbose=True, continuation=branch.continuation,
+                       **branch.options)
+        log.write(f"[{time.strftime('%Y-%m-%d %H:%M:%S')}] {branch.name} Ca = {Ca:g}: "
+                  f"{st.reason}, residual {st.residual:.2e}, {st.iterations} Newton, "
+                  f"{st.linear_iterations} GMRES, {st.wall_time:.0f} s\n")
+    if verbose:
+        print(f"{branch.name} Ca = {Ca:g}: {st.reason}", flush=True)
+    return st
+
+
 def run_branch(branch: Branch, out, retry_failed: bool = False, threads: int | None = None,
                verbose: bool = False) -> dict:
     """Solve one branch, writing each state as it is found.  Returns a summary
     dict (name, done, solved, failed, stopped_at, reason, wall time)."""
     from .solver.state import State
-    from .solver.steady import solve
 
     _set_threads(threads)
     out = Path(out)
@@ -309,9 +332,7 @@ def run_branch(branch: Branch, out, retry_failed: bool = False, threads: int | N
         nonlocal solved, failures
         st, p = first, None
         for Ca in sorted(below, reverse=True):
-            st_new = solve(branch.law, branch.C, Ca, resolution=branch.resolution, initial=st,
-                           previous=p, verbose=verbose, continuation=branch.continuation,
-                           **branch.options)
+            st_new = _logged_solve(branch, out, Ca, st, p, verbose)
             if not st_new.converged:
                 record_failure(Ca, st_new, start=st, direction="down")
                 break
@@ -348,9 +369,7 @@ def run_branch(branch: Branch, out, retry_failed: bool = False, threads: int | N
                 summary.update(failed=Ca, reason=f"seed state {seed_path} does not exist")
                 break
             initial = State.load(seed_path)
-        st = solve(branch.law, branch.C, Ca, resolution=branch.resolution, initial=initial,
-                   previous=prev2, verbose=verbose, continuation=branch.continuation,
-                   **branch.options)
+        st = _logged_solve(branch, out, Ca, initial, prev2, verbose)
         if st.converged:
             st.save(path)
             prev2, prev, solved = prev, st, solved + 1
@@ -373,6 +392,9 @@ def run_branch(branch: Branch, out, retry_failed: bool = False, threads: int | N
 
 
 LOCK_NAME = ".sweep.lock"
+# each branch folder's log of its solves (the solver's verbose Newton progress, appended;
+# not part of the dataset: git ignores it)
+SOLVE_LOG = "solve.log"
 
 
 @contextmanager

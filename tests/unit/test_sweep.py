@@ -185,6 +185,11 @@ def test_branch_start_above_the_lowest_grid_point(tmp_path):
     assert b.start == 0.02
     r = run_branch(b, tmp_path)
     assert r["solved"] == 2 and r["failed"] is None
+    # the branch's solve log: each solve, where it started, its Newton steps and its outcome
+    log = (tmp_path / "skalak_C1" / "solve.log").read_text()
+    assert "Ca = 0.02: solving from the sphere" in log
+    assert "Ca = 0.01: solving from Ca = 0.02 (skalak)" in log
+    assert log.count("newton ") >= 2 and log.count(": converged, residual") == 2
     with pytest.raises(SweepError, match="outside"):
         parse_spec({"branch": [dict(law="skalak", C=1.0, Ca_values=[0.01, 0.02], start=0.5)]})
 
