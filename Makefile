@@ -202,7 +202,8 @@ mesh-options: $(STAMP)
 	    --options auto auto:12 auto:10,rim=1 auto:10,rim=2,q_layered=40,aniso_rim=0 \
 	    --reference auto:12,0.5,40,rim=2,aniso_rim=0 --jobs 2 --parquet $(DATA)/mesh_options.parquet
 
-## quadrature: accuracy of the single-layer quadrature on the extreme states
+## quadrature: accuracy of the single-layer quadrature on the extreme states (resumable:
+## the states already in the json are kept; remove it after the dataset changed)
 quadrature: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python studies/quadrature_study.py --resolve q40-aniso-wide \
 	    --resolve-states skalak_C5/Ca_6.00000.npz skalak_C1/Ca_6.00000.npz \

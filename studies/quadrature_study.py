@@ -3,6 +3,9 @@
     NUMBA_NUM_THREADS=2 python studies/quadrature_study.py [--states ...] \
         [--resolve q40-aniso-wide] [--resolve-states ...] [--json out.json]
 
+The --json file is written after every state, and a rerun with the same file
+resumes: the states already in it are skipped (remove it to start again).
+
 For each state (default: the ends of the paper's branches) the membrane
 velocity's single-layer part A[x] f[x] / 8 pi is evaluated with the rule the
 state was solved with ("default"; on two or more tip layers the tip policy's
@@ -33,6 +36,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -140,7 +144,13 @@ def main():
     ap.add_argument("--json", default=None)
     a = ap.parse_args()
     results = {}
+    if a.json and Path(a.json).is_file():   # resume: the states already in the file are kept
+        results = json.loads(Path(a.json).read_text())
     for name in a.states:
+        wants_resolve = a.resolve and (a.resolve_states is None or name in a.resolve_states)
+        if name in results and (not wants_resolve or "resolve" in results[name]):
+            print(f"{name}: in {a.json} already", flush=True)
+            continue
         path = data_dir() / "states" / name
         st = capscale.load(path if path.is_file() else name)
         r = dict(law=st.law, C=st.C, Ca=st.Ca, resolution=list(st.resolution.as_tuple()),
@@ -149,7 +159,7 @@ def main():
         print(f"{name}: " + " | ".join(f"{k}: max {v['max']:.1e} ({v.get('worst_tier', '')}) "
                                        f"med {v['median']:.1e} {v['assembly_s']:.1f} s"
                                        for k, v in r["errors"].items()), flush=True)
-        if a.resolve and (a.resolve_states is None or name in a.resolve_states):
+        if wants_resolve:
             fine = capscale.solve(st.law, st.C, st.Ca, resolution=st.resolution, initial=st,
                                   quadrature=RULES[a.resolve], slow_newton=RESCUE_SLOW_NEWTON)
             r["resolve"] = dict(rule=a.resolve, converged=fine.converged,
