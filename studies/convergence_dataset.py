@@ -25,12 +25,14 @@ independent tasks, run by --jobs processes, the most expensive (highest Ca)
 first; each state's rows are merged into the table as it finishes, so an
 interrupted run keeps its rows, and a rerun skips the states already in it.
 ``--save-states DIR`` keeps the re-solved states (outside git) so that a
-new measurement can be applied to them without solving again.
+new measurement can be applied to them without solving again, each with the
+log of its solve (Ca_*.log: the solver's Newton progress).
 ``make convergence`` runs it for data/convergence.parquet;
 capscale.analysis.convergence compares the two rows of each state.
 """
 import argparse
 import os
+from contextlib import redirect_stdout
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
@@ -49,7 +51,13 @@ def one_state(path: str, fine: str, label: str | None = None,
 
     st = capscale.load(path)
     save = None if save_dir is None else Path(save_dir) / Path(path).parent.name / Path(path).name
-    row = resolve_row(st, fine, save=save, **(options or {}))
+    if save is None:
+        row = resolve_row(st, fine, **(options or {}))
+    else:   # the solve's Newton progress goes to <save>.log (watch a long one with tail -f)
+        save.parent.mkdir(parents=True, exist_ok=True)
+        with open(save.with_suffix(".log"), "w", buffering=1) as log, redirect_stdout(log):
+            print(f"{path} re-solved on {fine} (options {options or {}})")
+            row = resolve_row(st, fine, save=save, verbose=True, **(options or {}))
     row.update(resolution=label or fine, policy=fine)
     return [dict(measure(st).to_row(), resolution=COARSE, seconds=st.wall_time,
                  newton=st.iterations, gmres=st.linear_iterations), row]
