@@ -330,3 +330,38 @@ def test_leak_tol_lets_a_converged_state_be_solved_far_below_its_tolerance():
     again = capscale.solve("skalak", 1.0, 1.0, resolution=4, initial=st, tol=1e-9,
                            leak_tol=1e-6)
     assert again.converged and again.residual <= 1e-9
+
+
+def test_fd_spacing_bounds_the_difference_step_of_jv(monkeypatch):
+    """``fd_spacing``: no node of a J v difference quotient moves farther than
+    fd_spacing times the smallest node spacing; where that bound is far below
+    the default step the product is the same derivative (to the round-off of
+    the smaller step), and where it is far above it changes nothing."""
+    from capscale.solver.newton import Newton, SolverOptions, node_spacing
+
+    st = capscale.solve("skalak", 1.0, 0.5, resolution=6)
+    prob = Problem.make(st.law, st.C, st.Ca, st.resolution)
+    h = node_spacing(st.mesh, st.x)
+    v = np.random.default_rng(3).standard_normal(3 * st.mesh.n_nodes)
+    moves, products = [], {}
+    real = prob.traction
+
+    def traction(x):
+        moves.append(np.abs(x - st.x).max())
+        return real(x)
+
+    for fs in (0.0, 1e-6, 1.0):
+        nw = Newton(prob, st.x, SolverOptions(fd_spacing=fs))
+        z = nw.pack(st.x, 0.0)
+        R, info = nw.residual(z, prob.plan(st.x))
+        jv = nw.jacobian_action(z, info, nw.shape_plan(st.x))
+        monkeypatch.setattr(prob, "traction", traction)
+        moves.clear()
+        products[fs] = jv(v[:z.size])
+        monkeypatch.setattr(prob, "traction", real)
+        if fs == 1e-6:
+            assert max(moves) <= 1e-6 * h + 1e-14   # (x + eps v) - x: round-off of x
+    assert 0 < node_spacing(st.mesh, st.x) < 1.0
+    scale = np.abs(products[0.0]).max()
+    assert np.abs(products[1e-6] - products[0.0]).max() <= 1e-3 * scale
+    assert np.array_equal(products[1.0], products[0.0])

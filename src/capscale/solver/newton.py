@@ -128,7 +128,13 @@ class SolverOptions:
     derivative takes SWITCH_RULE (0: the residual's rule).  ``cut_switch``
     > 0: the shape derivative switches as well once a step had to be cut by
     the line search at max|u| <= cut_switch G a (a cheap direction that
-    overshoots near convergence; 0: never).  The defaults of
+    overshoots near convergence; 0: never).  ``fd_spacing`` > 0: the finite
+    difference of J v moves no node farther than fd_spacing times the smallest
+    node spacing (0: the step FD_EPS relative to the whole shape, which at a
+    tip with nodes 1e-8 a apart moves them by hundreds of spacings; measured on
+    the finer mesh of C = 5, Ca = 10: that J v differs from the bounded one by
+    1e9 relative, the bounded ones among themselves by 2e-3 for fd_spacing
+    1e-4 ... 1e-3).  The defaults of
     ``slow_newton``, ``precond_extension``, ``mesh_secant``, ``switch_rule`` and
     ``cut_switch`` come from ``$CAPSCALE_NUMERICS`` (solver/numerics.py)."""
 
@@ -146,6 +152,7 @@ class SolverOptions:
     mesh_secant: int = option_default("mesh_secant", 0)
     switch_rule: int = option_default("switch_rule", 0)
     cut_switch: float = option_default("cut_switch", 0.0)
+    fd_spacing: float = option_default("fd_spacing", 0.0)
 
     # (low, high) of each field, both inclusive
     _BOUNDS = dict(tol=(1e-13, 1e-2), vol_tol=(1e-13, 1e-2), max_newton=(1, 200),
@@ -153,7 +160,7 @@ class SolverOptions:
                    direct_ca=(0.0, 100.0), min_step_fraction=(1e-9, 1.0),
                    slow_newton=(0.0, 1.0), precond_extension=(0.0, 1.0),
                    leak_tol=(0.0, 1e-2), mesh_secant=(0, 1), switch_rule=(0, 1),
-                   cut_switch=(0.0, 1.0))
+                   cut_switch=(0.0, 1.0), fd_spacing=(0.0, 1.0))
 
     def __post_init__(self):
         for f in fields(self):
@@ -245,6 +252,15 @@ def elastic_jacobian(prob: Problem, x: np.ndarray, A: np.ndarray,
     return J
 
 
+def node_spacing(mesh, x: np.ndarray) -> float:
+    """The smallest distance between neighbouring nodes of an element (along
+    either parameter direction) at the shape x."""
+    xe = mesh.gather(x)
+    d1 = np.linalg.norm(np.diff(xe, axis=1), axis=-1).min()
+    d2 = np.linalg.norm(np.diff(xe, axis=2), axis=-1).min()
+    return float(min(d1, d2))
+
+
 def cheap_plan(prob: Problem, x: np.ndarray):
     """The plan of JACOBIAN_RULE at x, with the closest-point routine of the
     problem's own rule: the cheap quadrature of shape derivatives."""
@@ -316,6 +332,9 @@ class Newton:
         vol = info["vol"]
         scale = self.scale
         znorm = np.linalg.norm(z)
+        # fd_spacing > 0: no node moves farther than fd_spacing times the smallest
+        # node spacing in a difference quotient (the pointed tips' nodes are 1e-7 a apart)
+        move = self.opt.fd_spacing * node_spacing(self.mesh, x) if self.opt.fd_spacing else 0.0
 
         def jv(v):
             nv = np.linalg.norm(v)
@@ -323,6 +342,8 @@ class Newton:
                 return np.zeros_like(v)
             eps = FD_EPS * (1.0 + znorm) / nv
             vx, vm = self.unpack(v)
+            if move:
+                eps = min(eps, move / max(np.abs(vx).max(), 1e-300))
             x1 = x + eps * vx
             df = (self.p.traction(x1) - f) / eps
             dAf = (single_layer_apply(self.mesh, x1, f, cheap) - Af0) / eps
