@@ -32,7 +32,7 @@ capscale.analysis.convergence compares the two rows of each state.
 """
 import argparse
 import os
-from contextlib import redirect_stdout
+from contextlib import ExitStack, redirect_stdout
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
@@ -51,13 +51,13 @@ def one_state(path: str, fine: str, label: str | None = None,
 
     st = capscale.load(path)
     save = None if save_dir is None else Path(save_dir) / Path(path).parent.name / Path(path).name
-    if save is None:
-        row = resolve_row(st, fine, **(options or {}))
-    else:   # the solve's Newton progress goes to <save>.log (watch a long one with tail -f)
-        save.parent.mkdir(parents=True, exist_ok=True)
-        with open(save.with_suffix(".log"), "w", buffering=1) as log, redirect_stdout(log):
+    with ExitStack() as stack:
+        if save is not None:   # the solve's Newton progress goes to <save>.log (tail -f it)
+            save.parent.mkdir(parents=True, exist_ok=True)
+            stack.enter_context(redirect_stdout(stack.enter_context(
+                open(save.with_suffix(".log"), "w", buffering=1))))
             print(f"{path} re-solved on {fine} (options {options or {}})")
-            row = resolve_row(st, fine, save=save, verbose=True, **(options or {}))
+        row = resolve_row(st, fine, save=save, verbose=save is not None, **(options or {}))
     row.update(resolution=label or fine, policy=fine)
     return [dict(measure(st).to_row(), resolution=COARSE, seconds=st.wall_time,
                  newton=st.iterations, gmres=st.linear_iterations), row]

@@ -278,18 +278,24 @@ def _logged_solve(branch: Branch, out: Path, Ca: float, initial, previous, verbo
 
     log_path = out / branch.name / SOLVE_LOG
     log_path.parent.mkdir(parents=True, exist_ok=True)
+    if initial is None:
+        start = "the sphere"
+    elif initial.C == branch.C:
+        start = f"Ca = {initial.Ca:g} ({initial.law})"
+    else:
+        start = f"Ca = {initial.Ca:g} ({initial.law}, C = {initial.C:g})"
     with open(log_path, "a", buffering=1) as log:
-        start = ("the sphere" if initial is None else f"Ca = {initial.Ca:g} ({initial.law}"
-                 + ("" if initial.C == branch.C else f", C = {initial.C:g}") + ")")
-        log.write(f"[{time.strftime('%Y-%m-%d %H:%M:%S')}] {branch.name} Ca = {Ca:g}: "
-                  f"solving from {start}\n")
+        def line(text):
+            log.write(f"[{time.strftime('%Y-%m-%d %H:%M:%S')}] {branch.name} Ca = {Ca:g}: "
+                      f"{text}\n")
+
+        line(f"solving from {start}")
         with redirect_stdout(log):
             st = solve(branch.law, branch.C, Ca, resolution=branch.resolution, initial=initial,
                        previous=previous, verbose=True, continuation=branch.continuation,
                        **branch.options)
-        log.write(f"[{time.strftime('%Y-%m-%d %H:%M:%S')}] {branch.name} Ca = {Ca:g}: "
-                  f"{st.reason}, residual {st.residual:.2e}, {st.iterations} Newton, "
-                  f"{st.linear_iterations} GMRES, {st.wall_time:.0f} s\n")
+        line(f"{st.reason}, residual {st.residual:.2e}, {st.iterations} Newton, "
+             f"{st.linear_iterations} GMRES, {st.wall_time:.0f} s")
     if verbose:
         print(f"{branch.name} Ca = {Ca:g}: {st.reason}", flush=True)
     return st

@@ -333,7 +333,7 @@ class Newton:
         scale = self.scale
         znorm = np.linalg.norm(z)
         # fd_spacing > 0: no node moves farther than fd_spacing times the smallest
-        # node spacing in a difference quotient (the pointed tips' nodes are 1e-7 a apart)
+        # node spacing in a difference quotient (the finest tip meshes' nodes are 1e-8 a apart)
         move = self.opt.fd_spacing * node_spacing(self.mesh, x) if self.opt.fd_spacing else 0.0
 
         def jv(v):
