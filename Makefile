@@ -2,13 +2,13 @@
 PY      ?= python3
 VENV    ?= .venv
 BIN     := $(VENV)/bin
-# the data folder every target reads and writes (data/next: the regeneration on numerics 0.3)
+# the data folder every target reads and writes
 DATA    ?= data
 DATA_ABS := $(abspath $(DATA))
 export CAPSCALE_DATA := $(DATA_ABS)
 STAMP   := $(VENV)/.installed
 
-.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data data-next table convergence convergence-hard edge-curvature convergence-orders convergence-tip reach-table branch-ends mesh-options quadrature startup folds stability whole-surface figures book clean
+.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-hard edge-curvature convergence-orders convergence-tip reach-table branch-ends mesh-options quadrature startup folds stability whole-surface figures book clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -91,30 +91,24 @@ data: $(STAMP)
 	test -f $(DATA)/branch_ends.parquet || $(MAKE) branch-ends
 	test -f $(DATA)/mesh_options.parquet || $(MAKE) mesh-options
 
-## data-next: the regeneration on the candidate numerics 0.3 (solver/numerics.py) into
-## data/next, a session at a time (issue 10): `make data` with CAPSCALE_NUMERICS=0.3 and
-## DATA=data/next (resumable: finished states are kept). Any other target runs on it the same
-## way, e.g. `CAPSCALE_NUMERICS=0.3 make convergence DATA=data/next`. data/next replaces data
-## when it is complete and 0.3 becomes the default.
-data-next: $(STAMP)
-	CAPSCALE_NUMERICS=0.3 $(MAKE) data DATA=data/next
-
 ## convergence: every state of the paper's branches in the dataset (C = 0.1, 0.5, 1, 5, NH) and
 ## of the C <= 0 branches (C = 0, -0.25)
 ## re-solved on a finer discretisation (order 12, tip elements of half the size, polar order 30)
-## from the dataset's state; resumable (states already in the table are skipped: remove the
-## table after `make data` changed the dataset)
+## from the dataset's state, with J v's difference step bounded by the node spacing
+## (fd_spacing: the finest tip meshes have nodes 1e-8 a apart); resumable (states already in
+## the table are skipped: remove the table after `make data` changed the dataset)
 CONV_BRANCHES := skalak_C0.1 skalak_C0.5 skalak_C1 skalak_C5 neo-hookean skalak_C0 skalak_C-0.25
-# the finer discretisation: order 12, tip elements of half the size, polar order 30 (and on
-# numerics 0.3 also the rim graded twice as far: rim_resolve 4, up to three strips)
-ifeq ($(CAPSCALE_NUMERICS),0.3)
-CONV_FINE := auto:12,0.5,30,rim=3,rim_resolve=4
-else
+# the finer discretisation: order 12, tip elements of half the size, polar order 30 and the
+# rim graded twice as far (rim_resolve 4, up to three strips; on CAPSCALE_NUMERICS=0.2, which
+# has no rim strips, the first three only)
+ifeq ($(CAPSCALE_NUMERICS),0.2)
 CONV_FINE := auto:12,0.5,30
+else
+CONV_FINE := auto:12,0.5,30,rim=3,rim_resolve=4
 endif
 convergence: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python studies/convergence_dataset.py --branches $(CONV_BRANCHES) \
-	    --fine $(CONV_FINE) --jobs 2 --parquet $(DATA)/convergence.parquet \
+	    --fine $(CONV_FINE) --options fd_spacing=0.001 --jobs 2 --parquet $(DATA)/convergence.parquet \
 	    --save-states build/convergence_states/$(notdir $(DATA))
 
 ## convergence-hard: six states of each hard branch (C = 30 ... 1000, the first and the last

@@ -22,11 +22,8 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 STATES = ("data/states/skalak_C1/Ca_1.00000.npz", "data/states/skalak_C5/Ca_5.25000.npz",
-          "data/states/neo-hookean/Ca_0.40000.npz")
-# states of the next numerics (their own quadrature rules: metric pieces,
-# layered polar order, Newton projection), fingerprinted when present
-NEXT_STATES = ("data/next/states/skalak_C5/Ca_5.00000.npz",
-               "data/next/states/skalak_C0.1/Ca_2.00000.npz")
+          "data/states/neo-hookean/Ca_0.40000.npz", "data/states/skalak_C5/Ca_5.00000.npz",
+          "data/states/skalak_C0.1/Ca_2.00000.npz")
 
 
 def fingerprint(path) -> dict:
@@ -73,7 +70,7 @@ def main(argv=None) -> int:
     g.add_argument("--save", help="write the fingerprint (npz)")
     g.add_argument("--compare", help="compare with a saved fingerprint")
     ap.add_argument("--states", nargs="+",
-                    default=list(STATES) + [s for s in NEXT_STATES if (ROOT / s).exists()])
+                    default=list(STATES))
     ap.add_argument("--no-solves", action="store_true", help="operators only")
     args = ap.parse_args(argv)
     out = {} if args.no_solves else solves()

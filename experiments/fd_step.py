@@ -1,7 +1,7 @@
 """The finite-difference step of the Newton Jacobian products at a sharp tip.
 
-    CAPSCALE_NUMERICS=0.3 NUMBA_NUM_THREADS=1 python experiments/fd_step.py \\
-        data/next/states/skalak_C5/Ca_10.00000.npz
+    NUMBA_NUM_THREADS=1 python experiments/fd_step.py \\
+        data/states/skalak_C5/Ca_10.00000.npz
 
 J v (solver/newton.py, jacobian_action) differentiates the membrane traction
 (and the single layer) one-sidedly with the step eps = FD_EPS (1 + |z|) / |v|,

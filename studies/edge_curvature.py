@@ -4,8 +4,8 @@ the even fit over a quarter radius (capscale.analysis.measure.edge_curvature),
 each on a dataset state and on its re-solve at the convergence study's finer
 discretisation.
 
-    python studies/edge_curvature.py --states data/next/states \\
-        --fine-states build/convergence_states/next --parquet data/next/edge_curvature.parquet
+    python studies/edge_curvature.py --states data/states \\
+        --fine-states build/convergence_states/data --parquet data/edge_curvature.parquet
 
 The fine states are those that ``studies/convergence_dataset.py --save-states``
 keeps (``make convergence`` writes them to build/convergence_states/); this

@@ -52,3 +52,19 @@ def assert_convergence(params, errors, rate, kind: str = "exponential", name: st
     observed = convergence_rate(p, e, kind, name)
     assert observed <= rate, f"{name}: observed rate {observed:.3f} is not <= {rate}"
     return observed
+
+
+def skip_unless_default_numerics(f):
+    """Skip a test that re-solves with the default numerics, or compares with the dataset,
+    when the table ``f`` it checks is one kept from an older numerics set
+    (capscale.dataset.data_file): the two would differ by the change of numerics, not by
+    an error. The table's own bounds are still checked by the other tests."""
+    import pytest
+
+    from capscale.dataset import file_numerics
+    from capscale.solver.numerics import NUMERICS
+
+    made_on = file_numerics(f)
+    if made_on != NUMERICS:
+        pytest.skip(f"{f} was made on numerics {made_on}, the process runs {NUMERICS}: "
+                    f"regenerate it with its make target")

@@ -39,6 +39,32 @@ def data_dir(path=None) -> Path:
     return Path(__file__).resolve().parents[2] / "data"
 
 
+# the tables not yet regenerated on the default numerics stay on the set that made them,
+# in a folder of that name (data/numerics-0.2/), until `make <target>` writes the new one
+OLDER_NUMERICS = ("0.2",)
+
+
+def data_file(name: str, path=None) -> Path:
+    """The table ``name`` of the dataset folder: the folder's own file, or, when it has none
+    yet, the one kept from an older numerics set (see :func:`file_numerics`)."""
+    root = data_dir(path)
+    if (root / name).exists():
+        return root / name
+    for old in OLDER_NUMERICS:
+        if (root / f"numerics-{old}" / name).exists():
+            return root / f"numerics-{old}" / name
+    return root / name
+
+
+def file_numerics(f) -> str:
+    """The numerics set a table of :func:`data_file` was made on: the older set whose folder
+    holds it, else the default."""
+    from .solver.numerics import DEFAULT_NUMERICS
+
+    parent = Path(f).parent.name
+    return parent.removeprefix("numerics-") if parent.startswith("numerics-") else DEFAULT_NUMERICS
+
+
 def load_table(path=None):
     """The steady-state table (pandas DataFrame)."""
     import pandas as pd

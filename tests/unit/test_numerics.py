@@ -39,16 +39,16 @@ def probe(name):
 
 
 def test_the_default_set_is_the_dataset_numerics():
-    assert selected({}) == DEFAULT_NUMERICS == "0.2"
+    assert selected({}) == DEFAULT_NUMERICS == "0.3"
     assert PRESETS["0.2"] == dict(policy={}, options={}, measure={})
-    d = probe(None)
-    assert d == probe("0.2")
+    assert probe(None) == probe("0.3")
+    d = probe("0.2")
     p = d["auto"]
     assert (p["rim"], p["rim_resolve"], p["aniso_layered"], p["near_layered"],
             p["projection"]) == (0, 0.0, 0.0, 0.0, "gauss-newton")
     assert (d["options"]["slow_newton"], d["options"]["precond_extension"],
             d["options"]["mesh_secant"], d["options"]["switch_rule"]) == (0.0, 1.0, 0, 0)
-    assert d["edge"] == "node"   # the edge curvatures at the element corner, as committed
+    assert d["edge"] == "node"   # 0.2: the edge curvatures at the element corner
     # and this process sees the set it was started with
     assert TipPolicy().projection == PRESETS[selected()]["policy"].get("projection",
                                                                        "gauss-newton")

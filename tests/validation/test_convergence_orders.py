@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from capscale.dataset import data_dir
+from capscale.dataset import data_file
 from tests.helpers import assert_convergence
 
 LENGTHS = ("Lc", "Sc", "Wc")
@@ -19,7 +19,7 @@ LENGTHS = ("Lc", "Sc", "Wc")
 
 @pytest.fixture(scope="module")
 def table():
-    return pd.read_parquet(data_dir() / "convergence_orders.parquet")
+    return pd.read_parquet(data_file("convergence_orders.parquet"))
 
 
 def test_the_table_has_every_order_at_every_Ca(table):

@@ -22,29 +22,38 @@ PAPER = [("skalak", 0.1), ("skalak", 0.5), ("skalak", 1.0), ("skalak", 5.0),
 SOFT = [("skalak", 0.0), ("skalak", -0.25)]   # beyond the paper (book/softer.md)
 
 ALL = (0.0, np.inf)
+# the branches whose fine re-solves are still running (`make convergence` resumes): each
+# has rows for some of its states only (test_the_partial_branches_are_covered says which
+# are missing)
+PARTIAL = [("skalak", 0.5), ("skalak", 1.0), ("skalak", 5.0)]
+# the issue's targets (issue 10): 1e-5 in the lengths and the area, 1 % in the curvatures
+# and the tensions
+TARGETS = [(SMOOTH, 1e-5), (CURVATURES, 1e-2), (TENSIONS, 1e-2)]
 # (law, C, Ca range, columns, bound) as quoted in README ("Known limits") and
-# book/validation.md: the largest relative change over the states in range
+# book/validation.md: the largest relative change over the states in range (numerics 0.3;
+# the finer discretisation auto:12,0.5,30,rim=3,rim_resolve=4)
 BOUNDS = [
-    ("skalak", 0.5, ALL, SMOOTH, 2.2e-5), ("skalak", 0.5, (0, 4.25), SMOOTH, 1e-5),
-    ("skalak", 0.5, ALL, CURVATURES, 3.1e-3), ("skalak", 0.5, ALL, TENSIONS, 2.4e-4),
-    ("skalak", 1.0, ALL, SMOOTH, 7.1e-5), ("skalak", 1.0, (0, 4.25), SMOOTH, 1e-5),
-    ("skalak", 1.0, ALL, CURVATURES, 6.5e-3), ("skalak", 1.0, ALL, TENSIONS, 1.2e-4),
-    ("skalak", 5.0, ALL, SMOOTH, 5.9e-5), ("skalak", 5.0, (0, 4.25), SMOOTH, 1e-5),
-    ("skalak", 5.0, ALL, CURVATURES, 1.5e-2), ("skalak", 5.0, (0, 5.5), CURVATURES, 1e-2),
-    ("skalak", 5.0, ALL, TENSIONS, 2.4e-4),
-    ("skalak", 0.1, ALL, SMOOTH, 3.2e-4), ("skalak", 0.1, ALL, ("Lc", "Wc", "area_ratio"), 9.5e-5),
-    ("skalak", 0.1, ALL, CURVATURES, 1.7e-3), ("skalak", 0.1, ALL, TENSIONS, 9.2e-3),
-    ("skalak", 0.1, ALL, ("tau_L_y", "tau_L_z", "tau_max"), 3.8e-3),
-    ("neo-hookean", 0.0, ALL, SMOOTH, 7.6e-5), ("neo-hookean", 0.0, ALL, CURVATURES, 8.1e-4),
-    ("neo-hookean", 0.0, ALL, TENSIONS, 1.6e-3),
-    # beyond the paper (book/softer.md): C = -0.25 is converged except its tip
-    # curvature C_xy near the end (the tip is compressed along y)
-    ("skalak", -0.25, ALL, SMOOTH, 4.5e-6), ("skalak", -0.25, ALL, ("C_xz",), 7.2e-3),
-    ("skalak", -0.25, (0, 0.006), ("C_xy",), 6.0e-3), ("skalak", -0.25, ALL, TENSIONS, 7.3e-3),
-    # C = 0: the flat capsule's widths and curvatures are not converged (book/softer.md)
-    ("skalak", 0.0, ALL, SMOOTH, 7.3e-3), ("skalak", 0.0, ALL, ("Lc", "Wc"), 4.1e-4),
-    ("skalak", 0.0, ALL, CURVATURES, 2.3e-2), ("skalak", 0.0, ALL, TENSIONS, 7.9e-3),
-]
+    ("neo-hookean", 0.0, ALL, SMOOTH, 1.5e-6), ("neo-hookean", 0.0, ALL, CURVATURES, 9.0e-6),
+    ("neo-hookean", 0.0, ALL, TENSIONS, 8.4e-5),
+    ("skalak", 0.1, ALL, SMOOTH, 6.0e-6), ("skalak", 0.1, ALL, CURVATURES, 7.5e-5),
+    ("skalak", 0.1, ALL, TENSIONS, 2.9e-4),
+    ("skalak", 0.5, ALL, SMOOTH, 8.6e-7), ("skalak", 0.5, ALL, CURVATURES, 5.9e-5),
+    ("skalak", 0.5, ALL, TENSIONS, 1.4e-6),
+    ("skalak", 1.0, ALL, SMOOTH, 3.3e-6), ("skalak", 1.0, ALL, CURVATURES, 4.2e-4),
+    ("skalak", 1.0, ALL, TENSIONS, 6.8e-6),
+    ("skalak", 5.0, ALL, SMOOTH, 4.4e-7), ("skalak", 5.0, ALL, CURVATURES, 5.1e-5),
+    ("skalak", 5.0, ALL, TENSIONS, 9.3e-7),
+    # beyond the paper (book/softer.md). C = 0: converged but for S_c at its lowest state,
+    # Ca = 0.375, whose top is compressed (weakly determined)
+    ("skalak", 0.0, ALL, SMOOTH, 6.0e-4), ("skalak", 0.0, (0.4, np.inf), SMOOTH, 6.8e-6),
+    ("skalak", 0.0, ALL, ("Lc", "Wc", "area_ratio"), 6.8e-6),
+    ("skalak", 0.0, ALL, CURVATURES, 5.6e-5), ("skalak", 0.0, ALL, TENSIONS, 2.2e-3),
+    # C = -0.25: its tip is compressed along y, and its C_xy is still within 1 % on the fit
+    ("skalak", -0.25, ALL, SMOOTH, 4.6e-6), ("skalak", -0.25, ALL, CURVATURES, 3.1e-3),
+    ("skalak", -0.25, ALL, TENSIONS, 7.3e-3),
+] + [(law, C, ALL, cols, bound) for law, C in PAPER for cols, bound in TARGETS] + [
+    ("skalak", -0.25, ALL, cols, bound) for cols, bound in TARGETS] + [
+    ("skalak", 0.0, (0.4, np.inf), cols, bound) for cols, bound in TARGETS]
 
 
 @pytest.fixture(scope="module")
@@ -64,6 +73,8 @@ def changes(table):
                               for b in BOUNDS])
 def test_quoted_bounds_hold(changes, law, C, ca_range, columns, bound):
     d = select(changes, law, C, ca_range)
+    if not len(d) and (law, C) in PARTIAL:
+        pytest.skip(f"no fine row of {law} C={C:g} yet (test_the_partial_branches_are_covered)")
     assert len(d), f"no rows of {law} C={C}"
     rel = d[[f"{k}_rel" for k in columns]]
     print(pd.concat([d[["Ca"]], rel], axis=1).to_string(index=False,
@@ -72,17 +83,28 @@ def test_quoted_bounds_hold(changes, law, C, ca_range, columns, bound):
     assert worst <= bound, f"largest relative change {worst:.2e} > quoted {bound:g}"
 
 
-# states without a row: their fine solve was stopped by hand (book/softer.md)
-MISSING = {("skalak", 0.0): [1.125]}   # no convergence after 45 min on the finer policy
-
-
-def test_the_table_covers_every_state_of_the_paper_and_soft_branches(table):
+def coverage(table, law, C):
+    """(dataset Ca values with a converged fine row, those without)."""
     ds = load_table()
-    for law, C in PAPER + SOFT:
-        have = np.sort(select(table[table.resolution == COARSE], law, C)["Ca"].to_numpy())
-        want = ds[(ds.law == law) & np.isclose(ds.C, C)]["Ca"].to_numpy()
-        want = np.sort([c for c in want if not np.isclose(c, MISSING.get((law, C), [])).any()])
-        np.testing.assert_allclose(have, want, err_msg=f"{law} C={C}")
+    want = np.sort(ds[(ds.law == law) & np.isclose(ds.C, C)]["Ca"].to_numpy())
+    ok = table[(table.resolution != COARSE) & table.converged]
+    have = select(ok, law, C)["Ca"].to_numpy()
+    done = np.array([np.isclose(have, c).any() for c in want], dtype=bool)
+    return want[done], want[~done]
+
+
+@pytest.mark.parametrize("law,C", [b for b in PAPER + SOFT if b not in PARTIAL])
+def test_the_table_covers_every_state_of_the_complete_branches(table, law, C):
+    done, missing = coverage(table, law, C)
+    assert len(done) >= 8 and not len(missing), f"{law} C={C:g}: no fine row at Ca {missing}"
+
+
+@pytest.mark.xfail(strict=True, reason="fine re-solves still running: `make convergence`")
+@pytest.mark.parametrize("law,C", PARTIAL)
+def test_the_partial_branches_are_covered(table, law, C):
+    done, missing = coverage(table, law, C)
+    assert not len(missing), (f"{law} C={C:g}: {len(done)} states re-solved, "
+                              f"none yet at Ca {missing}")
 
 
 def test_every_row_is_converged_and_finer(table):
@@ -105,15 +127,16 @@ def test_every_row_is_converged_and_finer(table):
 
 
 def test_a_fine_row_is_the_solvers(table):
-    """The cheapest fine row (C = 0.5, Ca = 0.25) solved again from the
-    dataset's state, as the study solves it, agrees with its row."""
+    """The quickest fine row of the neo-Hookean branch (a capsule of L_c about 1.7,
+    two Newton steps) solved again from the dataset's state, as the study solves it,
+    agrees with its row."""
     import capscale
     from capscale.analysis.measure import measure
 
-    fine = table[(table.resolution != COARSE) & (table.law == "skalak")
-                 & np.isclose(table.C, 0.5)].sort_values("Ca").iloc[0]
-    st = capscale.load(data_dir() / "states" / "skalak_C0.5" / f"Ca_{fine.Ca:.5f}.npz")
-    m = measure(capscale.solve("skalak", 0.5, float(fine.Ca), resolution=fine.resolution,
+    fine = table[(table.resolution != COARSE) & (table.law == "neo-hookean")
+                 & table.converged].sort_values("wall_time").iloc[0]
+    st = capscale.load(data_dir() / "states" / "neo-hookean" / f"Ca_{fine.Ca:.5f}.npz")
+    m = measure(capscale.solve("neo-hookean", 0.0, float(fine.Ca), resolution=fine.resolution,
                                initial=st))
     assert m.layers == fine.layers and m.order == fine.order
     for k in ("Lc", "Sc", "Wc", "area_ratio", "tau_max"):
@@ -126,11 +149,11 @@ def test_a_fine_row_is_the_solvers(table):
 HARD = (30.0, 100.0, 300.0, 1000.0)
 # (hardnesses, Ca range, columns, bound) as README quotes them ("Hard capsules")
 HARD_BOUNDS = [
-    ((30.0,), ALL, SMOOTH, 5.0e-5), ((30.0,), (0, 6.0), SMOOTH, 1e-5),
-    ((30.0,), ALL, CURVATURES, 6.8e-3), ((30.0,), ALL, TENSIONS, 9.5e-5),
-    (HARD[1:], ALL, SMOOTH, 4.1e-8), (HARD[1:], ALL, CURVATURES, 4.5e-3),
+    ((30.0,), ALL, SMOOTH, 1.4e-7), ((30.0,), ALL, CURVATURES, 1.7e-4),
+    ((30.0,), ALL, TENSIONS, 2.5e-6),
+    (HARD[1:], ALL, SMOOTH, 4.1e-8), (HARD[1:], ALL, CURVATURES, 1.4e-4),
     (HARD[1:], ALL, TENSIONS, 5.3e-7),
-]
+] + [(HARD, ALL, cols, bound) for cols, bound in TARGETS]
 
 
 @pytest.fixture(scope="module")

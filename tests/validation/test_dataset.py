@@ -25,14 +25,9 @@ def test_provenance_and_convergence(T):
     for law, C in PAPER_BRANCHES:
         r = select_branch(T, law, C)
         assert len(r) >= 8, (law, C)
-    # compact enough to commit: the dataset, and apart from it the regeneration on the
-    # next numerics set (data/next, which replaces it when complete)
-    root = data_dir()
-    files = [f for f in root.rglob("*") if f.is_file()]
-    nxt = root / "next"
-    size = sum(f.stat().st_size for f in files if nxt not in f.parents)
-    size_next = sum(f.stat().st_size for f in files if nxt in f.parents)
-    assert size < 10e6 and size_next < 10e6, (size, size_next)
+    # compact enough to commit
+    size = sum(f.stat().st_size for f in data_dir().rglob("*") if f.is_file())
+    assert size < 12e6, size
 
 
 def _check(f, paper):

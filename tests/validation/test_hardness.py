@@ -39,7 +39,8 @@ def _local_slopes(r, quantity, from_Lc=1.5):
 def test_each_hard_branch_reaches_lc_2_5_or_its_end_is_recorded(table, C):
     """Each branch reaches L_c = 2.5, or its last step is a recorded failure
     (the branch end, book/hardness.md); its states carry the hard-branch
-    numerics (the active-set projection)."""
+    numerics (the Newton closest point, data/sweep.toml: the active-set routine with
+    the exact Hessian, which 0.2 ran without it)."""
     r = _branch(table, C)
     fails = pd.read_csv(data_dir() / "failures.csv")
     ended = fails[(fails.law == "skalak") & np.isclose(fails.C, C)]
@@ -47,7 +48,7 @@ def test_each_hard_branch_reaches_lc_2_5_or_its_end_is_recorded(table, C):
     if len(ended):
         assert ended.Ca.iloc[0] > r.Ca.max()
     st = capscale.load(data_dir() / "states" / r.file.iloc[-1])
-    assert (st.quadrature or {}).get("projection") == "active-set"
+    assert (st.quadrature or {}).get("projection") == "newton"
 
 
 @pytest.mark.parametrize("C", HARD)

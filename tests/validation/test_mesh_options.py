@@ -14,7 +14,8 @@ import pandas as pd
 import pytest
 
 from capscale.analysis.convergence import resolution_changes
-from capscale.dataset import data_dir
+from capscale.dataset import data_dir, data_file
+from tests.helpers import skip_unless_default_numerics
 
 REFERENCE = "auto:12,0.5,40,rim=2,aniso_rim=0"
 AUTO, ORDER12, RIM1 = "auto", "auto:12", "auto:10,rim=1"
@@ -26,7 +27,7 @@ FLAT = [("skalak", 0.1), ("skalak", 0.0), ("neo-hookean", 0.0)]   # rims with C_
 
 @pytest.fixture(scope="module")
 def table():
-    return pd.read_parquet(data_dir() / "mesh_options.parquet")
+    return pd.read_parquet(data_file("mesh_options.parquet"))
 
 
 # the solves of the study that did not converge (book/validation.md), all "Newton
@@ -89,6 +90,7 @@ def test_two_rim_strips_meet_the_issue_targets_on_the_flat_capsules(table):
 def test_recomputed_row_matches_the_table(table):
     """One row solved again (C = 0.1, Ca = 1.5, one rim strip, from the
     dataset's state): the table holds what the solver gives."""
+    skip_unless_default_numerics(data_file("mesh_options.parquet"))
     import capscale
     from capscale.analysis.measure import measure
 

@@ -43,10 +43,27 @@ def test_the_lateral_term_takes_over_at_moderate_hardness(table):
     assert np.all(x.Lc < x.C ** 2)
 
 
+# the longest state of the 0.2 dataset, where the spindle branches ended (C = 1, Ca = 6); on
+# 0.3 C = 0.5, 1 and 5 go on to L_c = 6.6-7.1 (Ca = 8.5-10)
+COLLAPSE_MAX_LC = 5.3
+
+
 def test_one_formula_for_every_spindle_branch(table):
     """Eq. 4.9 with one prefactor per term, fitted over every spindle branch
-    (0.5 <= C <= 10) at L_c >= 1.5, describes each branch to about 10 % (rms
-    relative misfit; measured on 0.2.0: 0.104, 0.09-0.11 per branch)."""
-    f = collapse_fit(table, min_Lc=1.5, min_C=SPINDLE[0], max_C=SPINDLE[1])
+    (0.5 <= C <= 10) at 1.5 <= L_c <= 5.3, describes each branch to about 10 %
+    (rms relative misfit; measured on 0.3: 0.106, 0.088-0.114 per branch; on 0.2,
+    whose branches ended at L_c = 5.3: 0.103)."""
+    f = collapse_fit(table[table.Lc <= COLLAPSE_MAX_LC], min_Lc=1.5, min_C=SPINDLE[0],
+                     max_C=SPINDLE[1])
     assert f.a > 0 and f.b > 0 and f.hardness[1] >= 10.0
+    assert f.rms_relative < 0.15 and max(f.by_branch.values()) < 0.2
+
+
+@pytest.mark.xfail(strict=True, reason="the longest capsules (L_c 5.3-7.1, Ca to 10) "
+                   "leave the two-term formula: rms 0.152, C = 5 0.185 (measured on 0.3)")
+def test_one_formula_for_every_spindle_branch_to_its_end(table):
+    """The same fit over every state with L_c >= 1.5, to the ends of the branches. Its
+    first prefactor falls from 0.102 to 0.094 and the misfit grows to 15 % rms: at
+    L_c > 5 Ca grows more slowly than L_c^2.5 with a constant prefactor."""
+    f = collapse_fit(table, min_Lc=1.5, min_C=SPINDLE[0], max_C=SPINDLE[1])
     assert f.rms_relative < 0.15 and max(f.by_branch.values()) < 0.2

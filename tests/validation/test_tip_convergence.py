@@ -7,8 +7,9 @@ import pandas as pd
 import pytest
 
 from capscale.analysis.convergence import resolution_changes, select
-from capscale.dataset import data_dir, load_table
+from capscale.dataset import data_dir, data_file, load_table
 from capscale.solver.adaptive import TipPolicy
+from tests.helpers import skip_unless_default_numerics
 
 BASE, FINE = "auto", "auto:12,0.5,30"
 SMOOTH = ("Lc", "Sc", "Wc", "area_ratio")
@@ -28,7 +29,7 @@ BOUNDS = [
 
 
 def table():
-    return pd.read_parquet(data_dir() / "convergence_tip.parquet")
+    return pd.read_parquet(data_file("convergence_tip.parquet"))
 
 
 def changes(law, C, ca_range, columns):
@@ -72,6 +73,7 @@ def test_dataset_agrees_with_the_independent_tip_runs():
     different paths: they agree to within the discretisation error the
     convergence table measures (1e-5 lengths, 1 % curvatures), and on their
     common states the rings are the same or one apart."""
+    skip_unless_default_numerics(data_file("convergence_tip.parquet"))
     t = table()
     d = load_table()
     n = 0
@@ -93,6 +95,7 @@ def test_recomputed_row_matches_the_table():
     """The first state of the C = 5 run (Ca = 3), solved again by one
     continuation step from the dataset's state at Ca = 2.75 (another path to
     the same state), agrees with its row to the solver's tolerance."""
+    skip_unless_default_numerics(data_file("convergence_tip.parquet"))
     import capscale
     from capscale.analysis.measure import measure
 

@@ -7,9 +7,8 @@ what ``resolution="auto"`` means) and of the solver options
 explicitly (``"auto:10,rim=0"``, ``solve(..., slow_newton=0)``, a sweep
 file's keys) wins over the set.
 
-* ``"0.2"``: the package default, the numerics of the committed dataset.
-* ``"0.3"``: the candidate of issue 10, on which the dataset is being
-  regenerated into ``data/next`` (``make data-next``): rim strips chosen from
+* ``"0.3"``: the package default since 0.3.0, the numerics of the committed
+  dataset (issue 10): rim strips chosen from
   the rim curvature (up to two, ``rim_resolve`` 8), the layered rule on two
   or more tip rings (anisotropic angular pieces 2, near band 1 element
   diameter), the Newton closest point, the exact shape derivative once Newton
@@ -21,7 +20,10 @@ file's keys) wins over the set.
   (``mesh_secant`` 1); and the edge curvatures measured by an even fit of
   the section over a quarter radius instead of at the element corner
   (``edge_curvature = "fit"``, analysis/measure.py).  What each buys is measured in
-  ``data/mesh_options.parquet``, ``data/quadrature.json`` and README.
+  ``data/quadrature.json``, ``data/numerics-0.2/mesh_options.parquet`` and README.
+* ``"0.2"``: the default of 0.2.x (the tip policy alone, curvatures at the element
+  corner). The tables not yet regenerated on 0.3 are kept on it in
+  ``data/numerics-0.2/``; ``CAPSCALE_NUMERICS=0.2`` reproduces them.
 
 The variable is read once, when capscale is imported (a sweep's worker
 processes inherit it); an unknown name is an error at import.
@@ -38,7 +40,7 @@ PRESETS = {
                              switch_rule=1, cut_switch=1e-3),
                 measure=dict(edge_curvature="fit")),
 }
-DEFAULT_NUMERICS = "0.2"
+DEFAULT_NUMERICS = "0.3"
 ENV = "CAPSCALE_NUMERICS"
 
 
