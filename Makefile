@@ -76,18 +76,19 @@ bench-evolve: $(STAMP)
 
 ## data: the dataset of steady states (all branches of data/sweep.toml, the
 ## synthetic experiment of data/synthetic.toml and the small-deformation states;
-## resumable: finished states are kept), the tables, the convergence table and the
-## quadrature study (each made only if missing: remove them when the dataset changed)
+## resumable: finished states are kept), the tables, and the studies on them: the convergence
+## tables and the quadrature study resume where they stopped (states already in them are
+## skipped), the others are made only if missing (remove them when the dataset changed)
 data: $(STAMP)
 	$(BIN)/capscale sweep data/sweep.toml --out $(DATA)/states --progress
 	$(BIN)/capscale sweep data/synthetic.toml --out $(DATA)/synthetic --progress
 	$(BIN)/capscale sweep data/small_deformation.toml --out $(DATA)/small --progress
 	$(MAKE) table
-	test -f $(DATA)/convergence.parquet || $(MAKE) convergence
+	$(MAKE) convergence
 	$(MAKE) convergence-hard
 	test -f $(DATA)/edge_curvature.parquet || $(MAKE) edge-curvature
 	test -f $(DATA)/convergence_orders.parquet || $(MAKE) convergence-orders
-	test -f $(DATA)/quadrature.json || $(MAKE) quadrature
+	$(MAKE) quadrature
 	test -f $(DATA)/branch_ends.parquet || $(MAKE) branch-ends
 	test -f $(DATA)/mesh_options.parquet || $(MAKE) mesh-options
 
