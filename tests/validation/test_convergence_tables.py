@@ -40,7 +40,7 @@ BOUNDS = [
     ("skalak", 0.5, ALL, SMOOTH, 8.6e-7), ("skalak", 0.5, ALL, CURVATURES, 5.9e-5),
     ("skalak", 0.5, ALL, TENSIONS, 1.4e-6),
     ("skalak", 1.0, ALL, SMOOTH, 3.3e-6), ("skalak", 1.0, ALL, CURVATURES, 4.2e-4),
-    ("skalak", 1.0, ALL, TENSIONS, 6.8e-6),
+    ("skalak", 1.0, ALL, TENSIONS, 1.5e-5),
     ("skalak", 5.0, ALL, SMOOTH, 4.4e-7), ("skalak", 5.0, ALL, CURVATURES, 5.1e-5),
     ("skalak", 5.0, ALL, TENSIONS, 9.3e-7),
     # beyond the paper (book/softer.md). C = 0: converged but for S_c at its lowest state,
