@@ -57,6 +57,11 @@ BOUNDS = [
 
 
 @pytest.fixture(scope="module")
+def dataset():
+    return load_table()
+
+
+@pytest.fixture(scope="module")
 def table():
     return pd.read_parquet(data_dir() / "convergence.parquet")
 
@@ -83,9 +88,8 @@ def test_quoted_bounds_hold(changes, law, C, ca_range, columns, bound):
     assert worst <= bound, f"largest relative change {worst:.2e} > quoted {bound:g}"
 
 
-def coverage(table, law, C):
+def coverage(table, ds, law, C):
     """(dataset Ca values with a converged fine row, those without)."""
-    ds = load_table()
     want = np.sort(ds[(ds.law == law) & np.isclose(ds.C, C)]["Ca"].to_numpy())
     ok = table[(table.resolution != COARSE) & table.converged]
     have = select(ok, law, C)["Ca"].to_numpy()
@@ -94,26 +98,26 @@ def coverage(table, law, C):
 
 
 @pytest.mark.parametrize("law,C", [b for b in PAPER + SOFT if b not in PARTIAL])
-def test_the_table_covers_every_state_of_the_complete_branches(table, law, C):
-    done, missing = coverage(table, law, C)
+def test_the_table_covers_every_state_of_the_complete_branches(table, dataset, law, C):
+    done, missing = coverage(table, dataset, law, C)
     assert len(done) >= 8 and not len(missing), f"{law} C={C:g}: no fine row at Ca {missing}"
 
 
 @pytest.mark.xfail(strict=True, reason="fine re-solves still running: `make convergence`")
 @pytest.mark.parametrize("law,C", PARTIAL)
-def test_the_partial_branches_are_covered(table, law, C):
-    done, missing = coverage(table, law, C)
+def test_the_partial_branches_are_covered(table, dataset, law, C):
+    done, missing = coverage(table, dataset, law, C)
     assert not len(missing), (f"{law} C={C:g}: {len(done)} states re-solved, "
                               f"none yet at Ca {missing}")
 
 
-def test_every_row_is_converged_and_finer(table):
+def test_every_row_is_converged_and_finer(table, dataset):
     """Every row converged, except fine solves of states whose membrane is
     compressed somewhere (tau_min < 0 in the dataset: weakly determined, see
     book/limits.md), and at most one such state per branch."""
     bad = table[~table.converged]
     assert (bad.resolution != COARSE).all()
-    ds = load_table().set_index(["law", "C", "Ca"])
+    ds = dataset.set_index(["law", "C", "Ca"])
     for (law, C, Ca), _ in bad.groupby(["law", "C", "Ca"]):
         assert ds.loc[(law, C, Ca), "tau_min"] < 0, (law, C, Ca)
     assert not bad.duplicated(["law", "C"]).any()
@@ -173,10 +177,11 @@ def test_the_hard_branches_meet_the_quoted_bounds(hard_table, hardness, ca_range
     assert worst <= bound, f"largest relative change {worst:.2e} > quoted {bound:g}"
 
 
-def test_the_hard_table_samples_each_branch_from_its_first_to_its_last_state(hard_table):
+def test_the_hard_table_samples_each_branch_from_its_first_to_its_last_state(hard_table,
+                                                                            dataset):
     """Six or more states of each hard branch, its first and last among them, each
     refined in order (two orders up) and not coarsened in tip rings."""
-    ds = load_table()
+    ds = dataset
     coarse = hard_table[hard_table.resolution == COARSE]
     for C in HARD:
         b = ds[(ds.law == "skalak") & np.isclose(ds.C, C)]

@@ -14,7 +14,8 @@ import pytest
 
 from capscale.dataset import data_dir
 
-# the states of studies/quadrature_study.py (its ENDS), and the long pointed end
+# the states of studies/quadrature_study.py (a copy of its ENDS: the tests do not import
+# the study scripts), and the long pointed end
 STATES = ["skalak_C1/Ca_3.00000.npz", "skalak_C1/Ca_6.00000.npz", "skalak_C0.5/Ca_5.00000.npz",
           "skalak_C0.1/Ca_2.87500.npz", "skalak_C5/Ca_6.00000.npz",
           "neo-hookean/Ca_0.40000.npz", "skalak_C1/Ca_1.00000.npz"]
