@@ -22,9 +22,12 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/capscale demo
 
-## test: the fast test suite (what CI runs)
+## test: the fast test suite (what CI runs), one pytest-xdist worker per core
+## (TEST_JOBS=1 runs it in one process); each worker keeps to one thread
+TEST_JOBS ?= auto
 test: $(STAMP)
-	$(BIN)/python -m pytest -m "not slow" -q
+	NUMBA_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 \
+	  $(BIN)/python -m pytest -m "not slow" -q -n $(TEST_JOBS) --dist loadscope
 
 ## test-slow: long validation runs (convergence tables, reach)
 test-slow: $(STAMP)

@@ -92,9 +92,10 @@ def test_stability_prints_json_and_writes_modes(tmp_path, capsys):
         s["eigenvalues_re"], reverse=True)
     assert s["stable"] == (s["eigenvalues_re"][0] < 0)
     assert {"mode_0", "mode_1", "mode_2", "displacement"} <= set(meshio.read(vtk).point_data)
-    # without symmetry, nearest +Ca: the drift along x, a rigid translation at rate +G
-    assert main(["stability", str(st), "--k", "1", "--sigma", "0.5", "--whole-surface",
-                 "--json"]) == 0
+    # without symmetry the rightmost mode is the drift along x, a rigid translation at
+    # rate +G (asked for with --sigma 0.5 instead, Davidson's harmonic Ritz values took
+    # about 300 products, 120 s; sigma is tested on the octant in test_stability)
+    assert main(["stability", str(st), "--k", "1", "--whole-surface", "--json"]) == 0
     w = json.loads(capsys.readouterr().out)
     assert w["classes"] == [[-1, 1, 1]] and w["rigid"] == ["translation"]
     assert w["eigenvalues_re"][0] == pytest.approx(0.5, rel=1e-6)
