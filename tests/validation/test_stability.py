@@ -116,3 +116,32 @@ def test_committed_whole_surface_table_is_consistent():
     st = capscale.solve("skalak", 1.0, 1.0, resolution=row["resolution"].iloc[0])
     r = leading_modes(st, k=len(row))
     assert np.allclose(r.eigenvalues.real / st.Ca, row["rate_G"], rtol=1e-5)
+
+
+def test_committed_stability_table_is_the_solvers_on_the_dataset():
+    """data/stability.parquet (make stability): every row is of a dataset state
+    as it is now (the file's hash), its eigenpairs were solved (residual at most
+    1e-6), and the quickest row recomputed gives the same eigenvalues to 1e-6.
+    Along C = 1 the least stable mode relaxes ever more slowly as the capsule
+    lengthens, and no state of it is unstable (what book/dynamics.md says)."""
+    import pandas as pd
+
+    from capscale.dataset import data_dir, data_file
+    from capscale.stability_table import file_hash, stability_row
+    from tests.helpers import skip_unless_default_numerics
+
+    f = data_file("stability.parquet")
+    skip_unless_default_numerics(f)
+    S = pd.read_parquet(f)
+    states = data_dir() / "states"
+    assert len(S) and (S["eigen_residual"] <= 1e-6).all()
+    for r in S.itertuples():
+        assert file_hash(states / r.file) == r.hash, f"{r.file}: state changed, rerun the row"
+    c1 = S[(S.law == "skalak") & (S.C == 1.0)].sort_values("Ca")
+    assert len(c1) >= 3 and c1["stable"].all()
+    assert np.all(np.diff(c1["growth_rate_G"]) > 0)
+    r = S.loc[S["seconds"].idxmin()]
+    sigma = None if np.isnan(r.sigma) else float(r.sigma)
+    row = stability_row(states / r.file, k=int(r.k), sigma=sigma, method=r.method)
+    assert np.allclose(row["eigenvalues_re"], r.eigenvalues_re, rtol=1e-6, atol=1e-9)
+    assert np.allclose(row["eigenvalues_im"], r.eigenvalues_im, rtol=1e-6, atol=1e-9)
