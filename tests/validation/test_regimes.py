@@ -60,10 +60,10 @@ def test_one_formula_for_every_spindle_branch(table):
 
 
 @pytest.mark.xfail(strict=True, reason="the longest capsules (L_c 5.3-7.1, Ca to 10) "
-                   "leave the two-term formula: rms 0.152, C = 5 0.185 (measured on 0.3)")
+                   "leave the two-term formula: rms 0.154, C = 5 0.184 (measured on 0.3)")
 def test_one_formula_for_every_spindle_branch_to_its_end(table):
     """The same fit over every state with L_c >= 1.5, to the ends of the branches. Its
-    first prefactor falls from 0.102 to 0.094 and the misfit grows to 15 % rms: at
+    first prefactor falls from 0.102 to 0.093 and the misfit grows to 15 % rms: at
     L_c > 5 Ca grows more slowly than L_c^2.5 with a constant prefactor."""
     f = collapse_fit(table, min_Lc=1.5, min_C=SPINDLE[0], max_C=SPINDLE[1])
     assert f.rms_relative < 0.15 and max(f.by_branch.values()) < 0.2
