@@ -126,7 +126,7 @@ def test_committed_stability_table_is_the_solvers_on_the_dataset():
     lengthens, and no state of it is unstable (what book/dynamics.md says)."""
     import pandas as pd
 
-    from capscale.dataset import data_dir, data_file
+    from capscale.dataset import data_dir, data_file, select_branch
     from capscale.stability_table import file_hash, stability_row
     from tests.helpers import skip_unless_default_numerics
 
@@ -137,7 +137,7 @@ def test_committed_stability_table_is_the_solvers_on_the_dataset():
     assert len(S) and (S["eigen_residual"] <= 1e-6).all()
     for r in S.itertuples():
         assert file_hash(states / r.file) == r.hash, f"{r.file}: state changed, rerun the row"
-    c1 = S[(S.law == "skalak") & (S.C == 1.0)].sort_values("Ca")
+    c1 = select_branch(S, "skalak", 1.0)
     assert len(c1) >= 3 and c1["stable"].all()
     assert np.all(np.diff(c1["growth_rate_G"]) > 0)
     r = S.loc[S["seconds"].idxmin()]
