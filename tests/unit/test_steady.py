@@ -365,3 +365,33 @@ def test_fd_spacing_bounds_the_difference_step_of_jv(monkeypatch):
     scale = np.abs(products[0.0]).max()
     assert np.abs(products[1e-6] - products[0.0]).max() <= 1e-3 * scale
     assert np.array_equal(products[1.0], products[0.0])
+
+
+def test_exact_stiffness_gives_the_same_product_without_difference_round_off():
+    """``exact_stiffness``: J v with the exact membrane stiffness and volume
+    gradient is the finite-difference product on a smooth coarse mesh (to the
+    difference's own error), and unlike it does not change when the
+    difference step shrinks to the round-off range."""
+    from capscale.solver.newton import Newton, SolverOptions
+
+    st = capscale.solve("skalak", 1.0, 0.5, resolution=6)
+    prob = Problem.make(st.law, st.C, st.Ca, st.resolution)
+    products, v = {}, None
+    for exact in (0, 1):
+        for fs in (0.0, 1e-8):
+            nw = Newton(prob, st.x, SolverOptions(fd_spacing=fs, exact_stiffness=exact))
+            z = nw.pack(st.x, 0.0)
+            if v is None:   # a stretch along x with some noise
+                v = (nw.pack(st.x * np.array([1.0, -0.5, -0.5]), 0.0)
+                     + 1e-3 * np.random.default_rng(5).standard_normal(z.size))
+            R, info = nw.residual(z, prob.plan(st.x))
+            jv = nw.jacobian_action(z, info, nw.shape_plan(st.x))
+            products[exact, fs] = jv(v)
+    scale = np.abs(products[1, 0.0]).max()
+    assert np.abs(products[0, 0.0] - products[1, 0.0]).max() <= 1e-4 * scale
+    # the tiny step: the difference of the traction is off, the exact product is not
+    tiny_fd = np.abs(products[0, 1e-8] - products[1, 0.0]).max()
+    tiny_exact = np.abs(products[1, 1e-8] - products[1, 0.0]).max()
+    assert tiny_exact <= 1e-4 * scale
+    print(f"tiny step: exact {tiny_exact:.2e}, difference {tiny_fd:.2e} (scale {scale:.2e})")
+    assert tiny_exact < 0.25 * tiny_fd

@@ -134,7 +134,17 @@ class SolverOptions:
     tip with nodes 1e-8 a apart moves them by hundreds of spacings; measured on
     the finer mesh of C = 5, Ca = 10: that J v differs from the bounded one by
     1e9 relative, the bounded ones among themselves by 2e-3 for fd_spacing
-    1e-4 ... 1e-3).  The defaults of
+    1e-4 ... 1e-3).  ``exact_stiffness`` = 1: the membrane part of J v is
+    the exact (complex-step) stiffness product K v and the volume row the
+    exact volume gradient, instead of finite differences of the traction and
+    the volume (0).  On the finest tip elements a difference of the traction
+    is round-off: second derivatives of node positions x ~ 7 a across
+    elements 1e-5 a wide carry round-off of about 1e-16 * 7 / (1e-5)^2 ~ 1e-5,
+    which the difference step divides.  Measured at C = 0.5, Ca = 9 on five tip rings
+    and a rim strip (nodes 9e-7 a apart): the difference of the traction along
+    a dilation is off K v by 4e2 (relative) with ``fd_spacing`` = 1e-3 and by
+    0.7 with the default step, and only the random directions of
+    ``fd_spacing`` are right (1e-3).  The defaults of
     ``slow_newton``, ``precond_extension``, ``mesh_secant``, ``switch_rule`` and
     ``cut_switch`` come from ``$CAPSCALE_NUMERICS`` (solver/numerics.py)."""
 
@@ -153,6 +163,7 @@ class SolverOptions:
     switch_rule: int = option_default("switch_rule", 0)
     cut_switch: float = option_default("cut_switch", 0.0)
     fd_spacing: float = option_default("fd_spacing", 0.0)
+    exact_stiffness: int = option_default("exact_stiffness", 0)
 
     # (low, high) of each field, both inclusive
     _BOUNDS = dict(tol=(1e-13, 1e-2), vol_tol=(1e-13, 1e-2), max_newton=(1, 200),
@@ -160,7 +171,8 @@ class SolverOptions:
                    direct_ca=(0.0, 100.0), min_step_fraction=(1e-9, 1.0),
                    slow_newton=(0.0, 1.0), precond_extension=(0.0, 1.0),
                    leak_tol=(0.0, 1e-2), mesh_secant=(0, 1), switch_rule=(0, 1),
-                   cut_switch=(0.0, 1.0), fd_spacing=(0.0, 1.0))
+                   cut_switch=(0.0, 1.0), fd_spacing=(0.0, 1.0),
+                   exact_stiffness=(0, 1))
 
     def __post_init__(self):
         for f in fields(self):
@@ -252,6 +264,20 @@ def elastic_jacobian(prob: Problem, x: np.ndarray, A: np.ndarray,
     return J
 
 
+def stiffness_product(prob: Problem, x: np.ndarray):
+    """v -> K v, K = d(Delta f)/dx the exact (complex-step) membrane
+    stiffness at x, by its element blocks (v and K v of shape (nn, 3))."""
+    blocks = stiffness_blocks(prob.mesh, prob.ref, x, prob.law, prob.C)
+
+    def K(v):
+        vf = v.ravel()
+        out = np.zeros_like(vf)
+        for r, B in blocks:
+            out[r] += B @ vf[r]
+        return out.reshape(v.shape)
+    return K
+
+
 def node_spacing(mesh, x: np.ndarray) -> float:
     """The smallest distance between neighbouring nodes of an element (along
     either parameter direction) at the shape x."""
@@ -335,6 +361,8 @@ class Newton:
         # fd_spacing > 0: no node moves farther than fd_spacing times the smallest
         # node spacing in a difference quotient (the finest tip meshes' nodes are 1e-8 a apart)
         move = self.opt.fd_spacing * node_spacing(self.mesh, x) if self.opt.fd_spacing else 0.0
+        K = stiffness_product(self.p, x) if self.opt.exact_stiffness else None
+        gV = volume_gradient(self.mesh, x) if self.opt.exact_stiffness else None
 
         def jv(v):
             nv = np.linalg.norm(v)
@@ -345,12 +373,13 @@ class Newton:
             if move:
                 eps = min(eps, move / max(np.abs(vx).max(), 1e-300))
             x1 = x + eps * vx
-            df = (self.p.traction(x1) - f) / eps
+            df = K(vx) if K is not None else (self.p.traction(x1) - f) / eps
             dAf = (single_layer_apply(self.mesh, x1, f, cheap) - Af0) / eps
             du = self.p.Ca * vx * EXTENSION - ((A @ df.ravel()).reshape(-1, 3) + dAf) / (8 * np.pi)
             _, _, _, nrm1, _ = element_geometry(self.mesh, x1)
             dnu = (nodal_normals(self.mesh, nrm1) - nu) / eps
-            dV = (area_volume(self.mesh, x1)[1] - vol) / eps
+            dV = (np.vdot(gV, vx) if gV is not None
+                  else (area_volume(self.mesh, x1)[1] - vol) / eps)
             return np.concatenate([(du + m * dnu + vm * nu).ravel()[self.free] / scale,
                                    [dV / V0]])
         return jv
