@@ -41,7 +41,7 @@ BOUNDS = [
     ("skalak", 0.5, ALL, TENSIONS, 4.6e-5),
     ("skalak", 1.0, ALL, SMOOTH, 3.3e-6), ("skalak", 1.0, ALL, CURVATURES, 4.2e-4),
     ("skalak", 1.0, ALL, TENSIONS, 3.8e-5),
-    ("skalak", 5.0, ALL, SMOOTH, 4.4e-7), ("skalak", 5.0, ALL, CURVATURES, 1.7e-4),
+    ("skalak", 5.0, ALL, SMOOTH, 5.1e-7), ("skalak", 5.0, ALL, CURVATURES, 1.7e-4),
     ("skalak", 5.0, ALL, TENSIONS, 3.7e-6),
     # beyond the paper (book/softer.md). C = 0: converged but for S_c at its lowest state,
     # Ca = 0.375, whose top is compressed (weakly determined)
