@@ -27,8 +27,8 @@ from .numerics import option_default
 from .problem import EXTENSION, V0, Problem
 from .quadrature import JACOBIAN_RULE, QuadratureRule
 from .stokes import plan_single_layer, single_layer_apply, single_layer_matrix
-from .surface import (area_volume, element_geometry, nodal_normals, stiffness_blocks,
-                      volume_gradient)
+from .surface import (area_volume, element_geometry, membrane_stiffness, nodal_normals,
+                      stiffness_blocks, volume_gradient)
 
 # -- named thresholds of the iteration -----------------------------------
 # give up when STAGNATION_STEPS Newton steps reduced max|u| by less than
@@ -264,20 +264,6 @@ def elastic_jacobian(prob: Problem, x: np.ndarray, A: np.ndarray,
     return J
 
 
-def stiffness_product(prob: Problem, x: np.ndarray):
-    """v -> K v, K = d(Delta f)/dx the exact (complex-step) membrane
-    stiffness at x, by its element blocks (v and K v of shape (nn, 3))."""
-    blocks = stiffness_blocks(prob.mesh, prob.ref, x, prob.law, prob.C)
-
-    def K(v):
-        vf = v.ravel()
-        out = np.zeros_like(vf)
-        for r, B in blocks:
-            out[r] += B @ vf[r]
-        return out.reshape(v.shape)
-    return K
-
-
 def node_spacing(mesh, x: np.ndarray) -> float:
     """The smallest distance between neighbouring nodes of an element (along
     either parameter direction) at the shape x."""
@@ -361,7 +347,8 @@ class Newton:
         # fd_spacing > 0: no node moves farther than fd_spacing times the smallest
         # node spacing in a difference quotient (the finest tip meshes' nodes are 1e-8 a apart)
         move = self.opt.fd_spacing * node_spacing(self.mesh, x) if self.opt.fd_spacing else 0.0
-        K = stiffness_product(self.p, x) if self.opt.exact_stiffness else None
+        K = (membrane_stiffness(self.mesh, self.p.ref, x, self.p.law, self.p.C)
+             if self.opt.exact_stiffness else None)
         gV = volume_gradient(self.mesh, x) if self.opt.exact_stiffness else None
 
         def jv(v):
@@ -373,7 +360,8 @@ class Newton:
             if move:
                 eps = min(eps, move / max(np.abs(vx).max(), 1e-300))
             x1 = x + eps * vx
-            df = K(vx) if K is not None else (self.p.traction(x1) - f) / eps
+            df = ((K @ vx.ravel()).reshape(vx.shape) if K is not None
+                  else (self.p.traction(x1) - f) / eps)
             dAf = (single_layer_apply(self.mesh, x1, f, cheap) - Af0) / eps
             du = self.p.Ca * vx * EXTENSION - ((A @ df.ravel()).reshape(-1, 3) + dAf) / (8 * np.pi)
             _, _, _, nrm1, _ = element_geometry(self.mesh, x1)
