@@ -4,4 +4,4 @@ Bump it whenever the numerics change (the discrete operator, the membrane
 load, the solver's stopping rules): every state file records it, so it tells
 which solver made a state.  See CONTRIBUTING.md for what to regenerate.
 """
-__version__ = "0.3.0"
+__version__ = "0.3.1"

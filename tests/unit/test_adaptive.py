@@ -86,6 +86,50 @@ def test_solve_adaptive_refines_until_the_tip_is_resolved():
 
 
 
+def test_refine_start_resolves_the_start_on_the_finer_mesh_before_stepping():
+    """With ``refine_start``, a step whose target needs more rings is taken
+    from the start re-solved at its own Ca on the finer mesh; without it (the
+    default), from the start itself.  A failed refinement falls back."""
+    calls = []
+    fail_at = []
+
+    def fake_solve(law, C, Ca, resolution, initial=None, previous=None, quadrature=None, **kw):
+        calls.append((Ca, resolution.layers, initial.Ca, initial.resolution.layers))
+        st = _cone_state(resolution, Ca, 0.1 * np.exp(-2.0 * Ca))
+        if Ca in fail_at:
+            from dataclasses import replace
+            st = replace(st, converged=False, reason="stand-in failure")
+        return st
+
+    p = TipPolicy(order=6, **PLAIN)
+    prev = _cone_state(p.resolution(1), 1.0, 0.1 * np.exp(-2.0))
+    start = _cone_state(p.resolution(1), 2.0, 0.1 * np.exp(-4.0))
+    plain = solve_adaptive(fake_solve, "skalak", 1.0, 2.5, p, initial=start, previous=prev)
+    finer = calls[0][1]
+    assert finer > 1 and plain.resolution.layers >= finer
+    assert calls[0] == (2.5, finer, 2.0, 1)
+    calls.clear()
+    q = TipPolicy(order=6, refine_start=1, **PLAIN)
+    st = solve_adaptive(fake_solve, "skalak", 1.0, 2.5, q, initial=start, previous=prev)
+    assert calls[:2] == [(2.0, finer, 2.0, 1), (2.5, finer, 2.0, finer)]
+    assert st.resolution.layers >= finer and st.iterations == len(calls)
+    # a start already on the target's mesh, or a step down, is not re-solved
+    calls.clear()
+    solve_adaptive(fake_solve, "skalak", 1.0, 2.6, q, initial=st, previous=start)
+    assert [c[0] for c in calls][:1] == [2.6]
+    calls.clear()
+    solve_adaptive(fake_solve, "skalak", 1.0, 1.5, q, initial=start)
+    assert calls[0][0] == 1.5
+    # the refinement fails: the step is taken from the start as without the option
+    calls.clear()
+    fail_at.append(2.0)
+    solve_adaptive(fake_solve, "skalak", 1.0, 2.5, q, initial=start, previous=prev)
+    assert calls[:2] == [(2.0, finer, 2.0, 1), (2.5, finer, 2.0, 1)]
+    assert TipPolicy.parse("auto:refine_start=1").refine_start == 1
+    with pytest.raises(ValueError):
+        TipPolicy(refine_start=2)
+
+
 def test_rim_strips_are_the_fewest_that_resolve_the_rim_curvature():
     from capscale.solver.adaptive import rim_curvature
 

@@ -44,6 +44,24 @@ def test_jacobian_products_are_linear_and_match_the_preconditioner_at_rest():
     assert np.linalg.norm(J.matvec(v + w) - Jv - J.matvec(w)) < 1e-7 * np.linalg.norm(Jv)
 
 
+def test_difference_step_is_capped_by_the_node_spacing_on_tip_rings():
+    """On a mesh with four tip rings (nodes 2.7e-5 a apart) the relative step
+    moves the tip nodes by a fair part of their spacing, and the product of a
+    rough direction carries the truncation of the difference.  At rest J = P,
+    so the error is measured: it falls as the square of the cap."""
+    prob = Problem.make("skalak", 1.0, 0.0, "6,1,4,1,4,0.2")
+    x = prob.mesh.X.copy()
+    x *= (4 * np.pi / 3 / area_volume(prob.mesh, x)[1]) ** (1 / 3)
+    v = np.random.default_rng(3).standard_normal(int(prob.mesh.free.sum()))
+    err = {}
+    for spacing in (None, 1e-3, 1e-4):
+        J, kin = jacobian_operator(prob, x, spacing=spacing)
+        Pv = approximate_jacobian(prob, x, kin) @ v
+        err[spacing] = np.linalg.norm(J.matvec(v) - Pv) / np.linalg.norm(Pv)
+    assert err[None] > 1e-5
+    assert err[1e-4] < 1e-6 and err[1e-4] < 0.05 * err[1e-3] < 0.05 * err[None]
+
+
 def test_leading_modes_rejects_bad_input():
     prob, x = _rest_sphere(4)
     with pytest.raises(ValueError, match="positive integer"):

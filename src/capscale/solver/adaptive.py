@@ -60,7 +60,26 @@ class TipPolicy:
     largest nodal single-layer error at C = 1, Ca = 6 falls from 6.5e-4 to
     about 1e-5 G a.  The defaults of the five fields that differ between
     numerics sets (rim, rim_resolve, aniso_layered, near_layered, projection)
-    come from ``$CAPSCALE_NUMERICS`` (solver/numerics.py)."""
+    come from ``$CAPSCALE_NUMERICS`` (solver/numerics.py).
+
+    ``refine_start`` = 1: a step up in Ca whose target needs more rings or
+    strips than its start has first re-solves the start, at its own Ca, on
+    the finer mesh, and then steps on that mesh (0, the default: it steps
+    from the start resampled onto the finer mesh).  Measured on C = 0.5 at
+    Ca = 9: the start refined to five rings and a strip converges in 5 Newton
+    steps, whereas the step to 9.25 on the resampled start stagnates at
+    2e-3 (its tip elements, 9e-7 a across, start far from equilibrium).  The
+    five rings there were asked for by the node curvature's noise (below).
+
+    ``curvature``: how the rule measures the tip curvature, "node" (the
+    default: the second derivative at the tip node) or "fit" (the even fit of
+    analysis.measure.edge_curvature, the dataset's C_xy and C_xz).  The node
+    value of the blunter section is grid-scale noise when the rings are graded
+    for the sharper one: measured on C = 0.5 (four rings), the node C_xz is
+    92, -1508 and 6574 at Ca = 8.5, 8.75 and 9 where the fit gives 116.5,
+    119.5 and 129.6 (C_xy 1087 ... 1164, node and fit alike), so "node" asks
+    for a fifth ring at Ca = 9 and extrapolates six for 9.25, where the fit
+    needs four."""
 
     order: int = 10
     tip: float = 4.0
@@ -76,6 +95,8 @@ class TipPolicy:
     aniso_layered: float = policy_default("aniso_layered", 0.0)
     near_layered: float = policy_default("near_layered", 0.0)
     projection: str = policy_default("projection", "gauss-newton")
+    refine_start: int = 0
+    curvature: str = "node"
 
     def __post_init__(self):
         # validates the fields
@@ -99,6 +120,11 @@ class TipPolicy:
         if self.projection not in PROJECTIONS:
             raise ValueError(f"tip policy projection must be one of {PROJECTIONS}, got "
                              f"{self.projection!r}")
+        if self.curvature not in CURVATURE_MEASURES:
+            raise ValueError(f"tip policy curvature must be one of {CURVATURE_MEASURES}, got "
+                             f"{self.curvature!r}")
+        if self.refine_start not in (0, 1):
+            raise ValueError(f"tip policy refine_start must be 0 or 1, got {self.refine_start!r}")
         if not (np.isfinite(self.rim_resolve) and 0.0 <= self.rim_resolve <= 1e3):
             raise ValueError(f"tip policy rim_resolve must be in [0, 1000], got "
                              f"{self.rim_resolve!r}")
@@ -172,7 +198,12 @@ class TipPolicy:
                     max_layers=self.max_layers, q_layered=self.q_layered, rim=self.rim,
                     rim_ratio=self.rim_ratio, rim_resolve=self.rim_resolve, q_rim=self.q_rim,
                     aniso_rim=self.aniso_rim, aniso_layered=self.aniso_layered,
-                    near_layered=self.near_layered, projection=self.projection)
+                    near_layered=self.near_layered, projection=self.projection,
+                    refine_start=self.refine_start, curvature=self.curvature)
+
+    def tip_curvature(self, mesh: OctantMesh, x: np.ndarray) -> float:
+        """The tip curvature the ring rule reads, measured as ``curvature`` says."""
+        return tip_curvature(mesh, x, self.curvature)
 
     @classmethod
     def parse(cls, value) -> "TipPolicy":
@@ -230,12 +261,23 @@ def is_policy(value) -> bool:
     return isinstance(value, TipPolicy) or (isinstance(value, str) and value.startswith("auto"))
 
 
-def tip_curvature(mesh: OctantMesh, x: np.ndarray) -> float:
-    """The larger edge curvature at the +x tip, max(|C_xy|, |C_xz|)."""
-    from ..analysis.measure import section_curvature
+CURVATURE_MEASURES = ("node", "fit")
+
+
+def tip_curvature(mesh: OctantMesh, x: np.ndarray, measure: str = "node") -> float:
+    """The larger edge curvature at the +x tip, max(|C_xy|, |C_xz|): the node
+    values (``measure="node"``) or the even fits of edge_curvature ("fit"; a
+    section the fit finds unresolved, NaN, counts with its node value)."""
+    from ..analysis.measure import edge_curvature, section_curvature
 
     tip = mesh.node_of("tip")
-    return max(abs(section_curvature(mesh, x, tip, 2)), abs(section_curvature(mesh, x, tip, 1)))
+    out = 0.0
+    for plane in (2, 1):
+        c = edge_curvature(mesh, x, tip, plane) if measure == "fit" else float("nan")
+        if not np.isfinite(c):
+            c = section_curvature(mesh, x, tip, plane)
+        out = max(out, abs(c))
+    return out
 
 
 def rim_curvature(mesh: OctantMesh, x: np.ndarray) -> float:
@@ -246,14 +288,14 @@ def rim_curvature(mesh: OctantMesh, x: np.ndarray) -> float:
     return abs(section_curvature(mesh, x, mesh.node_of("front"), 0))
 
 
-def predicted_curvature(state, previous, Ca: float) -> float:
+def predicted_curvature(state, previous, Ca: float, measure: str = "node") -> float:
     """Tip curvature expected at Ca: the state's, extrapolated exponentially
     in Ca through ``previous`` when it is given and the curvature grows (never
-    less than the state's own)."""
-    c1 = tip_curvature(state.mesh, state.x)
+    less than the state's own); ``measure`` as for :func:`tip_curvature`."""
+    c1 = tip_curvature(state.mesh, state.x, measure)
     if previous is None or previous.Ca == state.Ca:
         return c1
-    c0 = tip_curvature(previous.mesh, previous.x)
+    c0 = tip_curvature(previous.mesh, previous.x, measure)
     if c0 <= 0 or c1 <= c0:
         return c1
     rate = math.log(c1 / c0) / (state.Ca - previous.Ca)
@@ -292,7 +334,7 @@ def solve_adaptive(solve, law, C, Ca, policy: TipPolicy, initial=None, previous=
             prev, st = st, total
         return st
     if initial is not None:
-        layers = policy.layers_for(predicted_curvature(initial, previous, Ca))
+        layers = policy.layers_for(predicted_curvature(initial, previous, Ca, policy.curvature))
         strips = policy.strips_for(rim_curvature(initial.mesh, initial.x))
         if Ca >= initial.Ca and policy.admits(initial.resolution):
             # going up, the tip only sharpens: never fewer rings (nor strips) than the start had
@@ -301,12 +343,26 @@ def solve_adaptive(solve, law, C, Ca, policy: TipPolicy, initial=None, previous=
     else:
         layers, strips = 0, policy.strips_for(0.0)
     res = policy.resolution(layers, strips)
+    start = None
+    if (policy.refine_start and initial is not None and Ca > initial.Ca
+            and policy.admits(initial.resolution) and res != initial.resolution):
+        start = solve(law, C, initial.Ca, resolution=res, initial=initial,
+                      quadrature=policy.quadrature(layers, quadrature, strips), **kw)
+        if start.converged:
+            initial = start
+        else:   # step from the start resampled, as without the option
+            start = None
     st = solve(law, C, Ca, resolution=res, initial=initial, previous=previous,
                quadrature=policy.quadrature(layers, quadrature, strips), **kw)
+    if start is not None:
+        st = replace(st, iterations=start.iterations + st.iterations,
+                     linear_iterations=start.linear_iterations + st.linear_iterations,
+                     wall_time=start.wall_time + st.wall_time,
+                     history=list(start.history) + list(st.history))
     for _ in range(MAX_REFINEMENTS):
         if not st.converged:
             break
-        need = max(policy.layers_for(tip_curvature(st.mesh, st.x)), st.resolution.layers)
+        need = max(policy.layers_for(policy.tip_curvature(st.mesh, st.x)), st.resolution.layers)
         need_strips = max(policy.strips_for(rim_curvature(st.mesh, st.x)), st.resolution.rim)
         if need == st.resolution.layers and need_strips == st.resolution.rim:
             break

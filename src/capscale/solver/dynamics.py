@@ -221,7 +221,7 @@ def _starting_shape(initial, resolution):
     """(tip policy or None, mesh, node positions) to start from: the given
     mesh, or the policy's for the initial shape (none: the sphere, no rings);
     a state on another mesh is resampled onto it."""
-    from .adaptive import TipPolicy, is_policy, rim_curvature, tip_curvature
+    from .adaptive import TipPolicy, is_policy, rim_curvature
     from .geometry import Resolution, build_mesh
     from .interpolation import project_onto
 
@@ -235,7 +235,7 @@ def _starting_shape(initial, resolution):
         res = policy.resolution(0, policy.strips_for(0.0))
     else:
         m0 = initial.mesh
-        res = policy.resolution(policy.layers_for(tip_curvature(m0, initial.x)),
+        res = policy.resolution(policy.layers_for(policy.tip_curvature(m0, initial.x)),
                                 policy.strips_for(rim_curvature(m0, initial.x)))
     mesh = build_mesh(res)
     if initial is None:
@@ -281,12 +281,12 @@ class _Run:
 
     def finer(self, x):
         """The policy's mesh for the shape x if it needs more rings or strips, else None."""
-        from .adaptive import rim_curvature, tip_curvature
+        from .adaptive import rim_curvature
 
         if self.policy is None:
             return None
         r = self.mesh.resolution
-        need = max(self.policy.layers_for(tip_curvature(self.mesh, x)), r.layers)
+        need = max(self.policy.layers_for(self.policy.tip_curvature(self.mesh, x)), r.layers)
         strips = max(self.policy.strips_for(rim_curvature(self.mesh, x)), r.rim)
         return None if (need, strips) == (r.layers, r.rim) else self.policy.resolution(need, strips)
 

@@ -33,7 +33,7 @@ import scipy.linalg as sla
 import scipy.sparse.linalg as spla
 
 from .dynamics import Kinematics
-from .newton import cheap_plan, elastic_jacobian
+from .newton import cheap_plan, elastic_jacobian, node_spacing
 from .problem import Problem
 from .stokes import single_layer_apply, single_layer_matrix
 from .surface import element_geometry, nodal_normals, volume_gradient
@@ -41,6 +41,19 @@ from .surface import element_geometry, nodal_normals, volume_gradient
 STABILITY_VOLUME_RELAXATION = 1e2
 # relative step of the central-difference Jacobian products (error ~ step^2)
 CENTRAL_EPS = 1e-7
+# ... capped so that no node moves by more than this fraction of the smallest
+# node spacing.  On four tip rings the relative step alone moves the tip nodes
+# by a sizeable part of their spacing: measured on C = 1, Ca = 8 (1171 nodes,
+# spacing 6.4e-6 a), the product along a random direction at relative steps
+# 1e-6 ... 1e-8 is off the one with the load differentiated exactly by 1.4 to
+# 4.2 times its size; capped at 1e-2, 1e-3 or 1e-4 of the spacing the two agree
+# to <= 6e-5.  Along a dilation (a smooth direction) the cap adds round-off,
+# 2e-6 / cap: 1.9e-5 at 1e-2, 2e-4 at 1e-3.  Redone with the cap, the
+# stability rows of C = 1 at Ca 0.25, 1.25 and 2.25 (one and two rings) are
+# bit for bit the old ones, and at 3.25 (three rings) the eigenvalues moved by
+# <= 3e-8.  (The seed operator's products, which only start the iteration,
+# are not capped.)
+CENTRAL_SPACING = 1e-2
 # the Davidson iteration stops at this relative residual |J u - theta u|/|theta u|
 # (the central-difference products are linear only to ~1e-9 .. 1e-11)
 DAVIDSON_TOL = 1e-7
@@ -88,10 +101,11 @@ def _kinematics(prob: Problem, x: np.ndarray) -> Kinematics:
     return kin
 
 
-def _central_operator(rate, x: np.ndarray, kin: Kinematics):
+def _central_operator(rate, x: np.ndarray, kin: Kinematics, move: float | None = None):
     """v -> d rate/dx . v on the free coordinates of ``kin``, by central
     differences of ``rate`` (positions -> nodal rates) about x, as a
-    LinearOperator."""
+    LinearOperator.  The step is CENTRAL_EPS relative to the positions, and
+    with ``move`` at most the one that displaces no node by more than ``move``."""
     x = np.asarray(x, dtype=float)
     free = kin.free
     y0 = x.ravel()[free]
@@ -107,6 +121,8 @@ def _central_operator(rate, x: np.ndarray, kin: Kinematics):
         # central differences: second order, so that the products are linear
         # in v to ~1e-11 and the inner GMRES can reach its tolerance
         eps = CENTRAL_EPS * scale / nv
+        if move is not None:
+            eps = min(eps, move / np.abs(v).max())
         up = rate(kin.positions(y0 + eps * v, x)).ravel()[free]
         down = rate(kin.positions(y0 - eps * v, x)).ravel()[free]
         return (up - down) / (2.0 * eps)
@@ -115,10 +131,15 @@ def _central_operator(rate, x: np.ndarray, kin: Kinematics):
     return spla.LinearOperator((n, n), matvec=jv, dtype=float)
 
 
-def jacobian_operator(prob: Problem, x: np.ndarray):
-    """(J as a LinearOperator on the free coordinates, the Kinematics used)."""
+def jacobian_operator(prob: Problem, x: np.ndarray, spacing: float | None = CENTRAL_SPACING):
+    """(J as a LinearOperator on the free coordinates, the Kinematics used).
+
+    The difference step is CENTRAL_EPS relative to the positions, but never
+    one that moves a node by more than ``spacing`` times the smallest node
+    spacing (None: no such cap)."""
     kin = _kinematics(prob, x)
-    return _central_operator(lambda xp: kin.rate(xp)[0], x, kin), kin
+    move = None if spacing is None else spacing * node_spacing(prob.mesh, np.asarray(x, float))
+    return _central_operator(lambda xp: kin.rate(xp)[0], x, kin, move), kin
 
 
 def seed_operator(prob: Problem, x: np.ndarray, kin: Kinematics, A: np.ndarray):
