@@ -273,10 +273,8 @@ def tip_curvature(mesh: OctantMesh, x: np.ndarray, measure: str = "node") -> flo
     tip = mesh.node_of("tip")
     out = 0.0
     for plane in (2, 1):
-        c = edge_curvature(mesh, x, tip, plane) if measure == "fit" else float("nan")
-        if not np.isfinite(c):
-            c = section_curvature(mesh, x, tip, plane)
-        out = max(out, abs(c))
+        c = edge_curvature(mesh, x, tip, plane) if measure == "fit" else np.nan
+        out = max(out, abs(c if np.isfinite(c) else section_curvature(mesh, x, tip, plane)))
     return out
 
 
@@ -313,6 +311,15 @@ SPHERE_FIRST_CA = 0.5
 SPHERE_STEP = 0.5
 
 
+def _with_work_of(earlier, st, history: bool = True):
+    """The state ``st`` carrying the work (Newton and GMRES iterations, wall
+    time and, with ``history``, the residual history) of ``earlier`` too."""
+    more = dict(history=list(earlier.history) + list(st.history)) if history else {}
+    return replace(st, iterations=earlier.iterations + st.iterations,
+                   linear_iterations=earlier.linear_iterations + st.linear_iterations,
+                   wall_time=earlier.wall_time + st.wall_time, **more)
+
+
 def solve_adaptive(solve, law, C, Ca, policy: TipPolicy, initial=None, previous=None,
                    quadrature=None, **kw):
     """``solve`` (steady.solve) on the policy's mesh for this state: rings
@@ -328,10 +335,7 @@ def solve_adaptive(solve, law, C, Ca, policy: TipPolicy, initial=None, previous=
             nxt = min(Ca, st.Ca + SPHERE_STEP)
             step = solve_adaptive(solve, law, C, nxt, policy, initial=st, previous=prev,
                                   quadrature=quadrature, **kw)
-            total = replace(step, iterations=st.iterations + step.iterations,
-                            linear_iterations=st.linear_iterations + step.linear_iterations,
-                            wall_time=st.wall_time + step.wall_time)
-            prev, st = st, total
+            prev, st = st, _with_work_of(st, step, history=False)
         return st
     if initial is not None:
         layers = policy.layers_for(predicted_curvature(initial, previous, Ca, policy.curvature))
@@ -355,10 +359,7 @@ def solve_adaptive(solve, law, C, Ca, policy: TipPolicy, initial=None, previous=
     st = solve(law, C, Ca, resolution=res, initial=initial, previous=previous,
                quadrature=policy.quadrature(layers, quadrature, strips), **kw)
     if start is not None:
-        st = replace(st, iterations=start.iterations + st.iterations,
-                     linear_iterations=start.linear_iterations + st.linear_iterations,
-                     wall_time=start.wall_time + st.wall_time,
-                     history=list(start.history) + list(st.history))
+        st = _with_work_of(start, st)
     for _ in range(MAX_REFINEMENTS):
         if not st.converged:
             break
@@ -373,8 +374,5 @@ def solve_adaptive(solve, law, C, Ca, policy: TipPolicy, initial=None, previous=
             st = replace(st, reason=f"converged; refinement to {need} tip layers and "
                                     f"{need_strips} rim strips failed ({finer.reason})")
             break
-        st = replace(finer, iterations=st.iterations + finer.iterations,
-                     linear_iterations=st.linear_iterations + finer.linear_iterations,
-                     wall_time=st.wall_time + finer.wall_time,
-                     history=list(st.history) + list(finer.history))
+        st = _with_work_of(st, finer)
     return st

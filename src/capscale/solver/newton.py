@@ -27,7 +27,7 @@ from .numerics import option_default
 from .problem import EXTENSION, V0, Problem
 from .quadrature import JACOBIAN_RULE, QuadratureRule
 from .stokes import plan_single_layer, single_layer_apply, single_layer_matrix
-from .surface import (area_volume, element_geometry, membrane_stiffness, nodal_normals,
+from .surface import (area_volume, assemble_stiffness, element_geometry, nodal_normals,
                       stiffness_blocks, volume_gradient)
 
 # -- named thresholds of the iteration -----------------------------------
@@ -234,10 +234,11 @@ class SolveResult:
 
 
 def elastic_jacobian(prob: Problem, x: np.ndarray, A: np.ndarray,
-                     extension: float = 1.0) -> np.ndarray:
+                     extension: float = 1.0, blocks=None) -> np.ndarray:
     """du/dx without the shape derivative of the Stokes operator,
     extension * Ca E - A K / 8pi, on the free coordinates (K the exact
-    membrane stiffness; A the single-layer matrix at x).
+    membrane stiffness, from its element ``blocks`` at x when given; A the
+    single-layer matrix at x).
 
     ``extension`` < 1 is for preconditioning only.  At a steady state the
     fluid inside the membrane is at rest, so the disturbance flow there is
@@ -254,7 +255,9 @@ def elastic_jacobian(prob: Problem, x: np.ndarray, A: np.ndarray,
     # a fraction of the work of A times the assembled K (measured: 1781
     # nodes, 17 elements, 6.9x faster than the dense product)
     J = np.zeros((fr.size, fr.size))
-    for r, B in stiffness_blocks(prob.mesh, prob.ref, x, prob.law, prob.C):
+    if blocks is None:
+        blocks = stiffness_blocks(prob.mesh, prob.ref, x, prob.law, prob.C)
+    for r, B in blocks:
         c = col[r]
         free_cols = c >= 0
         J[:, c[free_cols]] -= A[np.ix_(fr, r)] @ B[:, free_cols]
@@ -271,6 +274,14 @@ def node_spacing(mesh, x: np.ndarray) -> float:
     d1 = np.linalg.norm(np.diff(xe, axis=1), axis=-1).min()
     d2 = np.linalg.norm(np.diff(xe, axis=2), axis=-1).min()
     return float(min(d1, d2))
+
+
+def capped_step(eps: float, displacement: np.ndarray, move: float | None) -> float:
+    """The difference step eps, reduced (when ``move`` is set) so that no node
+    moves farther than ``move`` along ``displacement``."""
+    if not move:
+        return eps
+    return min(eps, move / max(np.abs(displacement).max(), 1e-300))
 
 
 def cheap_plan(prob: Problem, x: np.ndarray):
@@ -347,7 +358,7 @@ class Newton:
         # fd_spacing > 0: no node moves farther than fd_spacing times the smallest
         # node spacing in a difference quotient (the finest tip meshes' nodes are 1e-8 a apart)
         move = self.opt.fd_spacing * node_spacing(self.mesh, x) if self.opt.fd_spacing else 0.0
-        K = (membrane_stiffness(self.mesh, self.p.ref, x, self.p.law, self.p.C)
+        K = (assemble_stiffness(self.mesh, self.stiffness_blocks(x, info))
              if self.opt.exact_stiffness else None)
         gV = volume_gradient(self.mesh, x) if self.opt.exact_stiffness else None
 
@@ -357,8 +368,7 @@ class Newton:
                 return np.zeros_like(v)
             eps = FD_EPS * (1.0 + znorm) / nv
             vx, vm = self.unpack(v)
-            if move:
-                eps = min(eps, move / max(np.abs(vx).max(), 1e-300))
+            eps = capped_step(eps, vx, move)
             x1 = x + eps * vx
             df = ((K @ vx.ravel()).reshape(vx.shape) if K is not None
                   else (self.p.traction(x1) - f) / eps)
@@ -403,10 +413,18 @@ class Newton:
                        q=min(SWITCH_RULE.q, r.polar_order(n)),
                        q_up=min(SWITCH_RULE.q_up, r.upsampled_order(n)))
 
-    def preconditioner_matrix(self, x, A, nu):
+    def stiffness_blocks(self, x, info):
+        """The membrane stiffness's element blocks at the iterate x, computed
+        once per iterate (kept in its ``info``): with ``exact_stiffness`` both
+        J v and the preconditioner take them."""
+        if "blocks" not in info:
+            info["blocks"] = stiffness_blocks(self.mesh, self.p.ref, x, self.p.law, self.p.C)
+        return info["blocks"]
+
+    def preconditioner_matrix(self, x, A, nu, blocks=None):
         """P = [w Ca E - A K/8pi, n; dV/dx, 0] (scaled) on the free coordinates,
-        w = ``precond_extension``."""
-        J = elastic_jacobian(self.p, x, A, self.opt.precond_extension)
+        w = ``precond_extension`` (K from its element ``blocks`` when given)."""
+        J = elastic_jacobian(self.p, x, A, self.opt.precond_extension, blocks)
         fr = self.free
         scale = self.scale
         P = np.zeros((self.nf + 1, self.nf + 1))
@@ -418,7 +436,8 @@ class Newton:
     def preconditioner(self, z, info):
         """LU factors of the preconditioner at the iterate z."""
         x, _ = self.unpack(z)
-        return sla.lu_factor(self.preconditioner_matrix(x, info["A"], info["nu"]),
+        blocks = self.stiffness_blocks(x, info) if self.opt.exact_stiffness else None
+        return sla.lu_factor(self.preconditioner_matrix(x, info["A"], info["nu"], blocks),
                              check_finite=False)
 
     def krylov_step(self, jv, lu, R):

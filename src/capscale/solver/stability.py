@@ -33,7 +33,7 @@ import scipy.linalg as sla
 import scipy.sparse.linalg as spla
 
 from .dynamics import Kinematics
-from .newton import cheap_plan, elastic_jacobian, node_spacing
+from .newton import capped_step, cheap_plan, elastic_jacobian, node_spacing
 from .problem import Problem
 from .stokes import single_layer_apply, single_layer_matrix
 from .surface import element_geometry, nodal_normals, volume_gradient
@@ -120,9 +120,7 @@ def _central_operator(rate, x: np.ndarray, kin: Kinematics, move: float | None =
             return np.zeros_like(v)
         # central differences: second order, so that the products are linear
         # in v to ~1e-11 and the inner GMRES can reach its tolerance
-        eps = CENTRAL_EPS * scale / nv
-        if move is not None:
-            eps = min(eps, move / np.abs(v).max())
+        eps = capped_step(CENTRAL_EPS * scale / nv, v, move)
         up = rate(kin.positions(y0 + eps * v, x)).ravel()[free]
         down = rate(kin.positions(y0 - eps * v, x)).ravel()[free]
         return (up - down) / (2.0 * eps)

@@ -141,7 +141,11 @@ def stiffness_blocks(mesh: OctantMesh, ref: Reference, x: np.ndarray, law: str, 
 def membrane_stiffness(mesh: OctantMesh, ref: Reference, x: np.ndarray, law: str, C: float):
     """Sparse exact Jacobian d(Delta f)/dx of :func:`membrane_traction` over all
     3*nn nodal coordinates (complex-step per element)."""
-    blocks = stiffness_blocks(mesh, ref, x, law, C)
+    return assemble_stiffness(mesh, stiffness_blocks(mesh, ref, x, law, C))
+
+
+def assemble_stiffness(mesh: OctantMesh, blocks):
+    """The sparse matrix (3 nn x 3 nn) of :func:`stiffness_blocks`' blocks."""
     rows = [np.repeat(r, r.size) for r, _ in blocks]
     cols = [np.tile(r, r.size) for r, _ in blocks]
     vals = [b.ravel() for _, b in blocks]
