@@ -101,7 +101,7 @@ data: $(STAMP)
 ## from the dataset's state, with J v's difference step bounded by the node spacing
 ## (fd_spacing: the finest tip meshes have nodes 1e-8 a apart); resumable (states already in
 ## the table are skipped: remove the table after `make data` changed the dataset)
-CONV_BRANCHES := skalak_C0.1 skalak_C0.5 skalak_C1 skalak_C5 neo-hookean skalak_C0 skalak_C-0.25
+CONV_BRANCHES := skalak_C0.1 skalak_C1 skalak_C5 neo-hookean skalak_C0 skalak_C-0.25
 # the finer discretisation: order 12, tip elements of half the size, polar order 30 and the
 # rim graded twice as far (rim_resolve 4, up to three strips; on CAPSCALE_NUMERICS=0.2, which
 # has no rim strips, the first three only)
@@ -110,10 +110,17 @@ CONV_FINE := auto:12,0.5,30
 else
 CONV_FINE := auto:12,0.5,30,rim=3,rim_resolve=4
 endif
+# C = 0.5 as its sweep solves it (data/sweep.toml): tip rings from the fitted edge curvature
+# (its node value is noise where the tip goes slack, Ca >= 8.75) and the exact stiffness in
+# J v; a fine state already saved (e.g. by studies/branch_end.py) is measured, not solved again
 convergence: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python studies/convergence_dataset.py --branches $(CONV_BRANCHES) \
 	    --fine $(CONV_FINE) --options fd_spacing=0.001 --jobs 2 --parquet $(DATA)/convergence.parquet \
 	    --save-states build/convergence_states/$(notdir $(DATA))
+	NUMBA_NUM_THREADS=1 $(BIN)/python studies/convergence_dataset.py --branches skalak_C0.5 \
+	    --fine $(CONV_FINE),curvature=fit --label $(CONV_FINE) \
+	    --options fd_spacing=0.001 exact_stiffness=1 --reuse --jobs 2 \
+	    --parquet $(DATA)/convergence.parquet --save-states build/convergence_states/$(notdir $(DATA))
 
 ## convergence-hard: six states of each hard branch (C = 30 ... 1000, the first and the last
 ## among them) re-solved two orders higher (auto:12; auto:16 for C = 1000, which is on order

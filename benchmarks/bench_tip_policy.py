@@ -26,7 +26,6 @@ import argparse
 import json
 import statistics
 import time
-from dataclasses import fields
 
 import capscale
 from capscale.dataset import data_dir
@@ -79,10 +78,7 @@ def main():
                     help="SolverOptions fields for the timed solves (slow_newton=0.5 ...)")
     ap.add_argument("--json", default=None)
     a = ap.parse_args()
-    types = {f.name: f.type for f in fields(SolverOptions)}
-    for item in a.options:
-        key, _, value = item.partition("=")
-        OPTIONS[key] = int(value) if types.get(key) == "int" else float(value)
+    OPTIONS.update(SolverOptions.parse_item(item) for item in a.options)
     SolverOptions.from_mapping(OPTIONS)   # a bad key or value fails now, not after the first runs
     out = {}
     c1 = capscale.load(STATES / "skalak_C1" / "Ca_1.00000.npz")

@@ -13,6 +13,12 @@ NaN when the fitted parabola opens upwards).
         --resolutions auto auto:12,0.5,30 --step 0.0005 --min-step 2e-6 \\
         --parquet data/branch_ends.parquet
 
+``--previous`` gives the first step a secant predictor (as a sweep has it),
+``--save-states`` keeps every converged state (a later run goes on from the
+last with ``--seed``), and ``--options`` passes solver options to every solve
+(e.g. ``fd_spacing=0.001 exact_stiffness=1``, as the sweep spec gives them for
+C = 0.5).
+
 The table is merged by (branch, resolution): re-running one replaces its rows.
 """
 import argparse
@@ -21,7 +27,8 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from convergence_study import write   # studies/ is on the path as a script
+from convergence_dataset import _option   # studies/ is on the path as a script
+from convergence_study import write
 
 import capscale
 from capscale.analysis.measure import measure
@@ -42,29 +49,36 @@ def fold_fit(Ca, Lc, n=5):
     return float(a + b * L + c * L**2), float(L)
 
 
-def run(law, C, seed, resolution, step, min_step, ca_max, max_states, log):
+def run(law, C, seed, resolution, step, min_step, ca_max, max_states, log, options=None,
+        save_dir=None, previous=None):
     rows = []
+    options = options or {}
     t0 = time.perf_counter()
-    cur = capscale.solve(law, C, seed.Ca, resolution=resolution, initial=seed)
+    cur = capscale.solve(law, C, seed.Ca, resolution=resolution, initial=seed, **options)
     if not cur.converged:
         raise SystemExit(f"{resolution}: the seed Ca = {seed.Ca} does not converge "
                          f"({cur.reason})")
-    prev, h, fail = None, step, None
+    # the first step's secant goes through ``previous`` (any mesh with mesh_secant)
+    prev, h, fail = previous, step, None
 
     def add(st, sec):
         m = measure(st)
         rows.append(dict(kind="state", Ca=st.Ca, Lc=m.Lc, Sc=m.Sc, Wc=m.Wc,
-                         area_ratio=m.area_ratio, C_xy=m.C_xy, tau_W_y=m.tau_W_y,
+                         area_ratio=m.area_ratio, C_xy=m.C_xy, C_xz=m.C_xz,
+                         tau_W_y=m.tau_W_y, tau_W_x=m.tau_W_x,
                          residual=st.residual, seconds=sec, newton=st.iterations))
         log(f"{resolution}: Ca = {st.Ca:.6g} Lc = {m.Lc:.6f} C_xy = {m.C_xy:.4g} "
+            f"tau_W_x = {m.tau_W_x:.3g} "
             f"residual {st.residual:.1e} ({sec:.0f} s)")
+        if save_dir is not None:   # a later run can go on from here with --seed
+            st.save(Path(save_dir) / f"Ca_{st.Ca:.6f}.npz")
 
     add(cur, time.perf_counter() - t0)
     while h >= min_step and len(rows) < max_states and cur.Ca < ca_max - 1e-12:
         Ca = min(round(cur.Ca + h, 12), ca_max)
         t = time.perf_counter()
         st = capscale.solve(law, C, Ca, resolution=resolution, initial=cur, previous=prev,
-                            min_step_fraction=1.0)
+                            min_step_fraction=1.0, **options)
         if st.converged:
             add(st, time.perf_counter() - t)
             prev, cur = cur, st
@@ -97,6 +111,14 @@ def main():
     ap.add_argument("--Ca-max", type=float, default=np.inf)
     ap.add_argument("--max-states", type=int, default=200)
     ap.add_argument("--parquet", default=str(data_dir() / "branch_ends.parquet"))
+    ap.add_argument("--options", nargs="*", type=_option, default=[],
+                    help="solver options of every solve, key=value (e.g. fd_spacing=0.001)")
+    ap.add_argument("--previous", default=None,
+                    help="a state file, or the Ca of a dataset state of the branch, through "
+                         "which the first step's secant predictor goes (default: none, the "
+                         "first step starts from the seed itself)")
+    ap.add_argument("--save-states", default=None,
+                    help="save each converged state to <this>/<branch>/<resolution>/")
     a = ap.parse_args()
     if a.seed:
         seed = capscale.load(a.seed)
@@ -111,15 +133,28 @@ def main():
             raise SystemExit(f"no branch {a.branch!r} in the dataset")
         law, C = rows.law.iloc[0], float(rows.C.iloc[0])
         seed = state_of(T, law, C, a.from_Ca)
+    previous = None
+    if a.previous is not None:
+        try:
+            previous = state_of(load_table(), law, C, float(a.previous))
+        except ValueError:
+            previous = capscale.load(a.previous)
+        if (previous.law, previous.C) != (law, C) or previous.Ca == seed.Ca:
+            raise SystemExit(f"--previous {a.previous}: not another state of {a.branch}")
+        print(f"first secant through Ca = {previous.Ca:g}", flush=True)
     out = Path(a.parquet)
     for res in a.resolutions:
         d = run(law, C, seed, res, a.step, a.min_step, a.Ca_max, a.max_states,
-                lambda s: print(s, flush=True))
+                lambda s: print(s, flush=True), options=dict(a.options),
+                save_dir=None if a.save_states is None
+                else Path(a.save_states) / a.branch / res.replace(":", "_"),
+                previous=previous)
         d.insert(0, "resolution", res)
         d.insert(0, "C", C)   # 0 for a law without hardness, as in the dataset
         d.insert(0, "law", law)
         d.insert(0, "branch", a.branch)
         d["version"] = capscale.__version__
+        d["options"] = " ".join(f"{k}={v:g}" for k, v in a.options)
         write(d, out, append=True, key=("branch", "resolution"))   # a re-run replaces its run
         e = d[d.kind == "end"].iloc[0]
         print(f"{a.branch} {res}: last Ca = {e.Ca:.6g} (Lc {e.Lc:.5f}), failed at "

@@ -39,18 +39,31 @@ from pathlib import Path
 import numpy as np
 from convergence_study import resolve_row, write   # studies/ is on the path as a script
 
+from capscale.solver.newton import SolverOptions
+
 
 def one_state(path: str, fine: str, label: str | None = None,
-              options: dict | None = None, save_dir: str | None = None) -> list[dict]:
+              options: dict | None = None, save_dir: str | None = None,
+              reuse: bool = False) -> list[dict]:
     """The measurement rows of a dataset state and of its re-solve at ``fine``
     (labelled ``label``, default ``fine``; solver ``options``); the re-solved
-    state goes to ``save_dir``/<branch>/<file name> when given."""
+    state goes to ``save_dir``/<branch>/<file name> when given.  With
+    ``reuse``, a converged state already there (solved earlier, e.g. by a
+    branch-end study from the same dataset state) is measured instead of
+    solved again; its row keeps that solve's seconds and counts."""
     import capscale
     from capscale.analysis.convergence import COARSE
     from capscale.analysis.measure import measure
 
     st = capscale.load(path)
     save = None if save_dir is None else Path(save_dir) / Path(path).parent.name / Path(path).name
+    if reuse and save is not None and save.is_file():
+        f = capscale.load(save)
+        if f.converged and (f.law, f.C, f.Ca) == (st.law, st.C, st.Ca):
+            row = dict(measure(f).to_row(), resolution=label or fine, policy=fine,
+                       seconds=f.wall_time, newton=f.iterations, gmres=f.linear_iterations)
+            return [dict(measure(st).to_row(), resolution=COARSE, seconds=st.wall_time,
+                         newton=st.iterations, gmres=st.linear_iterations), row]
     with ExitStack() as stack:
         if save is not None:   # the solve's Newton progress goes to <save>.log (tail -f it)
             save.parent.mkdir(parents=True, exist_ok=True)
@@ -74,11 +87,11 @@ def evenly(items: list, n: int | None) -> list:
     return [items[i] for i in idx]
 
 
-def _option(text: str) -> tuple[str, float]:
-    k, _, v = text.partition("=")
-    if not v:
-        raise argparse.ArgumentTypeError(f"--options takes key=value, got {text!r}")
-    return k, float(v)
+def _option(text: str):
+    try:
+        return SolverOptions.parse_item(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
 
 
 def main():
@@ -89,6 +102,7 @@ def main():
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--parquet", required=True)
     ap.add_argument("--Ca-max", type=float, default=None, help="only states up to this Ca")
+    ap.add_argument("--Ca-min", type=float, default=None, help="only states from this Ca on")
     ap.add_argument("--label", default=None, help="resolution label of the fine rows "
                     "(default: --fine)")
     ap.add_argument("--options", nargs="*", type=_option, default=[],
@@ -98,6 +112,9 @@ def main():
     ap.add_argument("--save-states", default=None, metavar="DIR",
                     help="write each re-solved state to DIR/<branch>/ (for measuring them "
                     "again without solving; not committed: a few hundred kB each)")
+    ap.add_argument("--reuse", action="store_true",
+                    help="measure a converged fine state already in --save-states instead of "
+                    "solving it again")
     ap.add_argument("--remeasure", action="store_true",
                     help="solve nothing: measure again the table's rows of these branches, "
                     "the dataset rows from --states and the fine rows from --save-states "
@@ -130,12 +147,14 @@ def main():
                         key=lambda sf: sf[0].Ca)
         if a.Ca_max is not None:
             states = [(st, f) for st, f in states if st.Ca <= a.Ca_max + 1e-12]
+        if a.Ca_min is not None:
+            states = [(st, f) for st, f in states if st.Ca >= a.Ca_min - 1e-12]
         for st, f in evenly(states, a.sample):
             if (st.law, round(st.C, 10), round(st.Ca, 10)) not in done:
                 tasks.append((st.Ca, str(f)))
     tasks.sort(reverse=True)   # the sharpest tips (the longest solves) first
     with ProcessPoolExecutor(max_workers=a.jobs) as pool:
-        futs = {pool.submit(one_state, p, a.fine, label, options, a.save_states): p
+        futs = {pool.submit(one_state, p, a.fine, label, options, a.save_states, a.reuse): p
                 for _, p in tasks}
         for fut in tqdm(as_completed(futs), total=len(futs), unit="state"):
             new = fut.result()

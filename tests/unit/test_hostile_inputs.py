@@ -217,6 +217,25 @@ def test_solver_options_are_validated_before_any_work(kw, match, monkeypatch):
         steady.solve("skalak", 1.0, 0.5, **kw)
 
 
+def test_command_line_options_take_the_type_of_their_field():
+    """key=value of the studies and benchmarks: an integer switch stays an
+    integer (exact_stiffness=1 used to arrive as 1.0 and be refused), a
+    float field takes an integer literal, and a bad item names its fault."""
+    from capscale.solver.newton import SolverOptions
+
+    items = ["exact_stiffness=1", "fd_spacing=1", " tol = 1e-8"]
+    parsed = dict(SolverOptions.parse_item(t) for t in items)
+    assert parsed == {"exact_stiffness": 1, "fd_spacing": 1.0, "tol": 1e-8}
+    assert type(parsed["exact_stiffness"]) is int and type(parsed["fd_spacing"]) is float
+    assert SolverOptions.from_mapping(parsed).exact_stiffness == 1
+    for text, match in [("exact_stifness=1", "did you mean 'exact_stiffness'"),
+                        ("exact_stiffness=0.5", "takes an integer"),
+                        ("tol=abc", "takes a number"), ("fd_spacing", "key=value"),
+                        ("=3", "key=value")]:
+        with pytest.raises(ValueError, match=match):
+            SolverOptions.parse_item(text)
+
+
 def test_initial_may_be_a_path_but_not_anything(tiny_state):
     from capscale.solver.steady import _as_state
 

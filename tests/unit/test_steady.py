@@ -167,6 +167,42 @@ def test_slow_newton_switches_to_the_exact_shape_derivative(monkeypatch):
     assert not st.converged and "stagnated" in st.reason
 
 
+def test_switch_below_keeps_the_cheap_rule_while_far_from_the_solution(monkeypatch):
+    """``switch_below``: the slow-Newton switch waits until max|u| has come
+    down to that level.  With the cheap Jacobian 4x too stiff (every step
+    gains only a factor 4/3), the default switches after the first step; with
+    switch_below at a fifth of the starting residual it takes cheap steps
+    until then, switches below it, and reaches the same state."""
+    import capscale.solver.newton as newton
+    from capscale.solver.quadrature import JACOBIAN_RULE
+
+    start = capscale.solve("skalak", 1.0, 0.3, resolution=8)
+    exact = newton.Newton.jacobian_action
+    at = []   # max|u| of each iterate at which an accurate product was set up
+
+    def spoiled(self, z, info, plan):
+        jv = exact(self, z, info, plan)
+        if plan.rule == JACOBIAN_RULE:
+            return lambda v: 4.0 * jv(v)
+        at.append(self.history[-1])
+        return jv
+
+    monkeypatch.setattr(newton.Newton, "jacobian_action", spoiled)
+    kw = dict(resolution=8, initial=start, max_newton=40, tol=1e-9, cut_switch=0.0,
+              slow_newton=newton.RESCUE_SLOW_NEWTON)
+    st0 = capscale.solve("skalak", 1.0, 0.4, **kw)
+    assert st0.converged and at, st0.reason
+    first = st0.history[0]
+    assert at[0] == st0.history[1] > first / 5   # switched after the first slow step
+    at.clear()
+    st1 = capscale.solve("skalak", 1.0, 0.4, switch_below=first / 5, **kw)
+    assert st1.converged and at, st1.reason
+    assert at[0] <= first / 5 < st1.history[2]   # two or more cheap steps before it
+    assert np.abs(st1.x - st0.x).max() < 1e-7
+    with pytest.raises(ValueError, match="switch_below"):
+        capscale.solve("skalak", 1.0, 0.4, switch_below=0.0, **kw)
+
+
 def test_a_cheap_direction_without_descent_is_recomputed_with_the_exact_rule(monkeypatch):
     """With ``slow_newton`` on, a Newton direction of the cheap shape
     derivative that no short line search accepts is recomputed with the

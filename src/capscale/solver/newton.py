@@ -97,6 +97,9 @@ SWITCH_RULE = QuadratureRule(near=0.45, polar=0.1, q=12, q_up=14)
 # GMRES, 1342 s; with the switch 4 Newton, 42 GMRES, 708 s, the same state to
 # 9.6e-9 (one thread, both beside two other solves)
 CUT_SWITCH = 1e-3
+# switch_below default: above any residual, so the slow-Newton switch may act anywhere
+SWITCH_ALWAYS = 1e3
+
 # residual to which intermediate continuation states (waypoints) are solved
 WAYPOINT_TOL = 1e-4
 
@@ -134,7 +137,15 @@ class SolverOptions:
     tip with nodes 1e-8 a apart moves them by hundreds of spacings; measured on
     the finer mesh of C = 5, Ca = 10: that J v differs from the bounded one by
     1e9 relative, the bounded ones among themselves by 2e-3 for fd_spacing
-    1e-4 ... 1e-3).  ``exact_stiffness`` = 1: the membrane part of J v is
+    1e-4 ... 1e-3).  ``switch_below``: the ``slow_newton`` switch and its
+    rescue act only at max|u| <= switch_below G a (the default,
+    SWITCH_ALWAYS, is above any residual).  Far from the solution a full
+    step that gains little is the nonlinearity, not the cheap rule: measured
+    from the sphere (C = 1, Ca = 1, numerics 0.3), the step Ca 0.5 -> 1 switches
+    at max|u| = 0.74 G a and then pays about 5 s per Newton step for the exact
+    shape derivative instead of about 1 s, and a failed release step of the
+    pre-stretch spends 19 s in rescued directions that fail all the same.
+    ``exact_stiffness`` = 1: the membrane part of J v is
     the exact (complex-step) stiffness product K v and the volume row the
     exact volume gradient, instead of finite differences of the traction and
     the volume (0).  On the finest tip elements a difference of the traction
@@ -164,6 +175,7 @@ class SolverOptions:
     cut_switch: float = option_default("cut_switch", 0.0)
     fd_spacing: float = option_default("fd_spacing", 0.0)
     exact_stiffness: int = option_default("exact_stiffness", 0)
+    switch_below: float = option_default("switch_below", SWITCH_ALWAYS)
 
     # (low, high) of each field, both inclusive
     _BOUNDS = dict(tol=(1e-13, 1e-2), vol_tol=(1e-13, 1e-2), max_newton=(1, 200),
@@ -172,7 +184,7 @@ class SolverOptions:
                    slow_newton=(0.0, 1.0), precond_extension=(0.0, 1.0),
                    leak_tol=(0.0, 1e-2), mesh_secant=(0, 1), switch_rule=(0, 1),
                    cut_switch=(0.0, 1.0), fd_spacing=(0.0, 1.0),
-                   exact_stiffness=(0, 1))
+                   exact_stiffness=(0, 1), switch_below=(1e-13, SWITCH_ALWAYS))
 
     def __post_init__(self):
         for f in fields(self):
@@ -199,12 +211,32 @@ class SolverOptions:
         base = base or cls()
         d = dict(d or {})
         for k in d:
-            if k not in cls.names():
-                close = closest_name(k, cls.names())
-                hint = f" (did you mean {close!r}?)" if close else ""
-                raise ValueError(f"{where}unknown solver option {k!r}{hint}; valid: "
-                                 f"{', '.join(cls.names())}")
+            cls._check_name(k, where)
         return replace(base, **d)
+
+    @classmethod
+    def _check_name(cls, k: str, where: str = ""):
+        if k not in cls.names():
+            close = closest_name(k, cls.names())
+            hint = f" (did you mean {close!r}?)" if close else ""
+            raise ValueError(f"{where}unknown solver option {k!r}{hint}; valid: "
+                             f"{', '.join(cls.names())}")
+
+    @classmethod
+    def parse_item(cls, text: str) -> tuple[str, float | int]:
+        """One ``key=value`` of a command line, the value of the field's own
+        type (``exact_stiffness=1`` an integer, ``fd_spacing=1`` a float); an
+        unknown key or a value that is no number of that type is a ValueError."""
+        k, eq, v = (p.strip() for p in text.partition("="))
+        if not eq or not k or not v:
+            raise ValueError(f"a solver option is key=value, got {text!r}")
+        cls._check_name(k)
+        kind = {f.name: f.type for f in fields(cls)}[k]
+        try:
+            return k, (int(v) if kind == "int" else float(v))
+        except ValueError:
+            what = "an integer" if kind == "int" else "a number"
+            raise ValueError(f"solver option {k} takes {what}, got {v!r}") from None
 
     def loosened(self) -> "SolverOptions":
         """The options of a waypoint: tolerances no tighter than WAYPOINT_TOL."""
@@ -388,10 +420,12 @@ class Newton:
 
     def cheap_rule_failing(self) -> bool:
         """Whether the last step shows the cheap shape derivative failing:
-        a full step that reduced max|u| by less than ``slow_newton``, or a
-        step the line search had to cut at max|u| <= ``cut_switch``."""
+        a full step that reduced max|u| by less than ``slow_newton`` (at
+        max|u| <= ``switch_below``), or a step the line search had to cut at
+        max|u| <= ``cut_switch``."""
         h, alpha = self.history, self._last_alpha
-        slow = self.opt.slow_newton > 0.0 and alpha == 1.0 and h[-1] > self.opt.slow_newton * h[-2]
+        slow = (self.opt.slow_newton > 0.0 and alpha == 1.0
+                and h[-1] > self.opt.slow_newton * h[-2] and h[-1] <= self.opt.switch_below)
         cut = 0.0 < alpha < 1.0 and h[-1] <= self.opt.cut_switch
         return slow or cut
 
@@ -545,7 +579,8 @@ class Newton:
             dz = self.krylov_step(self.jacobian_action(z, info, shape_plan), lu, R)
             final = len(h) >= 2 and h[-1] ** 2 / h[-2] < 0.5 * self.opt.tol
             Rn = np.linalg.norm(R)
-            rescue = self.opt.slow_newton > 0.0 and not self.exact_shape_derivative
+            rescue = (self.opt.slow_newton > 0.0 and not self.exact_shape_derivative
+                      and h[-1] <= self.opt.switch_below)
             step = self.line_search(z, dz, Rn, plan, plan_x, final,
                                     RESCUE_HALVINGS if rescue else LINE_SEARCH_HALVINGS)
             if step is None and rescue:
