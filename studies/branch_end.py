@@ -136,9 +136,11 @@ def main():
     previous = None
     if a.previous is not None:
         try:
-            previous = state_of(load_table(), law, C, float(a.previous))
-        except ValueError:
+            at = float(a.previous)
+        except ValueError:   # not a number: a state file
             previous = capscale.load(a.previous)
+        else:
+            previous = state_of(load_table(), law, C, at)
         if (previous.law, previous.C) != (law, C) or previous.Ca == seed.Ca:
             raise SystemExit(f"--previous {a.previous}: not another state of {a.branch}")
         print(f"first secant through Ca = {previous.Ca:g}", flush=True)
