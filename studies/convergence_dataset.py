@@ -59,7 +59,7 @@ def one_state(path: str, fine: str, label: str | None = None,
     save = None if save_dir is None else Path(save_dir) / Path(path).parent.name / Path(path).name
     if reuse and save is not None and save.is_file():
         f = capscale.load(save)
-        if f.converged and (f.law, f.C, f.Ca) == (st.law, st.C, st.Ca):
+        if f.converged and (f.law, f.C, f.Ca) == (st.law, st.C, st.Ca) and _made_by(f, fine):
             row = dict(measure(f).to_row(), resolution=label or fine, policy=fine,
                        seconds=f.wall_time, newton=f.iterations, gmres=f.linear_iterations)
             return [dict(measure(st).to_row(), resolution=COARSE, seconds=st.wall_time,
@@ -74,6 +74,18 @@ def one_state(path: str, fine: str, label: str | None = None,
     row.update(resolution=label or fine, policy=fine)
     return [dict(measure(st).to_row(), resolution=COARSE, seconds=st.wall_time,
                  newton=st.iterations, gmres=st.linear_iterations), row]
+
+
+def _made_by(state, fine: str) -> bool:
+    """Whether a saved state can be the solve on ``fine``: a fixed mesh must be
+    that mesh, a tip policy's state must be on the policy's order (a state of
+    another order was solved on another discretisation)."""
+    from capscale.solver.adaptive import TipPolicy, is_policy
+    from capscale.solver.geometry import Resolution
+
+    if is_policy(fine):
+        return state.resolution.order == TipPolicy.parse(fine).order
+    return state.resolution == Resolution.parse(fine)
 
 
 def evenly(items: list, n: int | None) -> list:
