@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from convergence_dataset import _option   # studies/ is on the path as a script
+from convergence_dataset import solver_option   # studies/ is on the path as a script
 from convergence_study import write
 
 import capscale
@@ -111,7 +111,7 @@ def main():
     ap.add_argument("--Ca-max", type=float, default=np.inf)
     ap.add_argument("--max-states", type=int, default=200)
     ap.add_argument("--parquet", default=str(data_dir() / "branch_ends.parquet"))
-    ap.add_argument("--options", nargs="*", type=_option, default=[],
+    ap.add_argument("--options", nargs="*", type=solver_option, default=[],
                     help="solver options of every solve, key=value (e.g. fd_spacing=0.001)")
     ap.add_argument("--previous", default=None,
                     help="a state file, or the Ca of a dataset state of the branch, through "

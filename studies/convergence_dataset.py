@@ -37,7 +37,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
-from convergence_study import resolve_row, write   # studies/ is on the path as a script
+from convergence_study import resolve_row, state_row, write   # studies/ is on the path
 
 from capscale.solver.newton import SolverOptions
 
@@ -53,27 +53,23 @@ def one_state(path: str, fine: str, label: str | None = None,
     solved again; its row keeps that solve's seconds and counts."""
     import capscale
     from capscale.analysis.convergence import COARSE
-    from capscale.analysis.measure import measure
 
     st = capscale.load(path)
     save = None if save_dir is None else Path(save_dir) / Path(path).parent.name / Path(path).name
-    if reuse and save is not None and save.is_file():
-        f = capscale.load(save)
-        if f.converged and (f.law, f.C, f.Ca) == (st.law, st.C, st.Ca) and _made_by(f, fine):
-            row = dict(measure(f).to_row(), resolution=label or fine, policy=fine,
-                       seconds=f.wall_time, newton=f.iterations, gmres=f.linear_iterations)
-            return [dict(measure(st).to_row(), resolution=COARSE, seconds=st.wall_time,
-                         newton=st.iterations, gmres=st.linear_iterations), row]
-    with ExitStack() as stack:
-        if save is not None:   # the solve's Newton progress goes to <save>.log (tail -f it)
-            save.parent.mkdir(parents=True, exist_ok=True)
-            stack.enter_context(redirect_stdout(stack.enter_context(
-                open(save.with_suffix(".log"), "w", buffering=1))))
-            print(f"{path} re-solved on {fine} (options {options or {}})")
-        row = resolve_row(st, fine, save=save, verbose=save is not None, **(options or {}))
+    f = capscale.load(save) if reuse and save is not None and save.is_file() else None
+    if f is not None and f.converged and (f.law, f.C, f.Ca) == (st.law, st.C, st.Ca) \
+            and _made_by(f, fine):
+        row = state_row(f, fine, f.wall_time)
+    else:
+        with ExitStack() as stack:
+            if save is not None:   # the solve's Newton progress goes to <save>.log (tail -f it)
+                save.parent.mkdir(parents=True, exist_ok=True)
+                stack.enter_context(redirect_stdout(stack.enter_context(
+                    open(save.with_suffix(".log"), "w", buffering=1))))
+                print(f"{path} re-solved on {fine} (options {options or {}})")
+            row = resolve_row(st, fine, save=save, verbose=save is not None, **(options or {}))
     row.update(resolution=label or fine, policy=fine)
-    return [dict(measure(st).to_row(), resolution=COARSE, seconds=st.wall_time,
-                 newton=st.iterations, gmres=st.linear_iterations), row]
+    return [state_row(st, COARSE, st.wall_time), row]
 
 
 def _made_by(state, fine: str) -> bool:
@@ -99,7 +95,8 @@ def evenly(items: list, n: int | None) -> list:
     return [items[i] for i in idx]
 
 
-def _option(text: str):
+def solver_option(text: str):
+    """argparse type of one ``--options`` item (SolverOptions.parse_item)."""
     try:
         return SolverOptions.parse_item(text)
     except ValueError as e:
@@ -117,7 +114,7 @@ def main():
     ap.add_argument("--Ca-min", type=float, default=None, help="only states from this Ca on")
     ap.add_argument("--label", default=None, help="resolution label of the fine rows "
                     "(default: --fine)")
-    ap.add_argument("--options", nargs="*", type=_option, default=[],
+    ap.add_argument("--options", nargs="*", type=solver_option, default=[],
                     help="solver options of the fine solves, key=value")
     ap.add_argument("--sample", type=int, default=None,
                     help="only this many states per branch (first and last included)")

@@ -99,11 +99,17 @@ def resolve_row(st, resolution, mesh_size: bool = False, save=None, **options) -
         f.save(save)
     if not f.converged:
         return failed_row(f, resolution, sec)
-    row = dict(measure(f).to_row(), resolution=resolution, seconds=sec, newton=f.iterations,
-               gmres=f.linear_iterations)
+    row = state_row(f, resolution, sec)
     if mesh_size:
         row.update(elements=f.mesh.n_elements, nodes=f.mesh.n_nodes)
     return row
+
+
+def state_row(st, resolution, seconds) -> dict:
+    """The measurement row of the converged state ``st``, labelled
+    ``resolution``, with the seconds and the Newton/GMRES counts of its solve."""
+    return dict(measure(st).to_row(), resolution=resolution, seconds=seconds,
+                newton=st.iterations, gmres=st.linear_iterations)
 
 
 def failed_row(st, resolution, seconds) -> dict:

@@ -424,10 +424,14 @@ class Newton:
         max|u| <= ``switch_below``), or a step the line search had to cut at
         max|u| <= ``cut_switch``."""
         h, alpha = self.history, self._last_alpha
-        slow = (self.opt.slow_newton > 0.0 and alpha == 1.0
-                and h[-1] > self.opt.slow_newton * h[-2] and h[-1] <= self.opt.switch_below)
+        slow = self.slow_switch_armed() and alpha == 1.0 and h[-1] > self.opt.slow_newton * h[-2]
         cut = 0.0 < alpha < 1.0 and h[-1] <= self.opt.cut_switch
         return slow or cut
+
+    def slow_switch_armed(self) -> bool:
+        """Whether ``slow_newton`` may act at the current iterate: on, and the
+        residual down to ``switch_below``."""
+        return self.opt.slow_newton > 0.0 and self.history[-1] <= self.opt.switch_below
 
     def switched_plan(self, x, plan):
         """The plan of the switched (accurate) shape derivative at x: the
@@ -579,8 +583,7 @@ class Newton:
             dz = self.krylov_step(self.jacobian_action(z, info, shape_plan), lu, R)
             final = len(h) >= 2 and h[-1] ** 2 / h[-2] < 0.5 * self.opt.tol
             Rn = np.linalg.norm(R)
-            rescue = (self.opt.slow_newton > 0.0 and not self.exact_shape_derivative
-                      and h[-1] <= self.opt.switch_below)
+            rescue = self.slow_switch_armed() and not self.exact_shape_derivative
             step = self.line_search(z, dz, Rn, plan, plan_x, final,
                                     RESCUE_HALVINGS if rescue else LINE_SEARCH_HALVINGS)
             if step is None and rescue:
