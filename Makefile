@@ -8,7 +8,7 @@ DATA_ABS := $(abspath $(DATA))
 export CAPSCALE_DATA := $(DATA_ABS)
 STAMP   := $(VENV)/.installed
 
-.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-hard edge-curvature convergence-orders convergence-tip reach-table branch-ends mesh-options quadrature startup folds stability whole-surface figures book clean
+.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-hard edge-curvature convergence-orders convergence-tip reach-table branch-ends branch-end-c05 branch-end-c05-sweep branch-end-c05-fine mesh-options quadrature startup folds stability whole-surface figures book clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -110,6 +110,8 @@ CONV_FINE := auto:12,0.5,30
 else
 CONV_FINE := auto:12,0.5,30,rim=3,rim_resolve=4
 endif
+# The long ends of C = 1 and 5 (Ca >= 7), where a fine solve failed, again with the exact
+# stiffness in J v (the options change the Newton path, not the state it converges to).
 # C = 0.5 as its sweep solves it (data/sweep.toml): tip rings from the fitted edge curvature
 # (its node value is noise where the tip goes slack, Ca >= 8.75) and the exact stiffness in
 # J v; a fine state already saved (e.g. by studies/branch_end.py) is measured, not solved again
@@ -117,6 +119,9 @@ convergence: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python studies/convergence_dataset.py --branches $(CONV_BRANCHES) \
 	    --fine $(CONV_FINE) --options fd_spacing=0.001 --jobs 2 --parquet $(DATA)/convergence.parquet \
 	    --save-states build/convergence_states/$(notdir $(DATA))
+	NUMBA_NUM_THREADS=1 $(BIN)/python studies/convergence_dataset.py --branches skalak_C1 skalak_C5 \
+	    --Ca-min 7 --fine $(CONV_FINE) --options fd_spacing=0.001 exact_stiffness=1 --retry \
+	    --jobs 2 --parquet $(DATA)/convergence.parquet --save-states build/convergence_states/$(notdir $(DATA))
 	NUMBA_NUM_THREADS=1 $(BIN)/python studies/convergence_dataset.py --branches skalak_C0.5 \
 	    --fine $(CONV_FINE),curvature=fit --label $(CONV_FINE) \
 	    --options fd_spacing=0.001 exact_stiffness=1 --reuse --jobs 2 \
@@ -194,6 +199,26 @@ branch-ends: $(STAMP)
 	    NUMBA_NUM_THREADS=1 $(BIN)/python studies/branch_end.py --branch $$1 --step $$2 \
 	        --min-step $$3 --from-Ca $$4 --resolutions auto auto:12,0.5,30 \
 	        --parquet $(DATA)/branch_ends.parquet || exit 1; done
+
+## branch-end-c05: where the C = 0.5 branch ends (issue 10, item 2), at the sweep's policy and a
+## finer one (order 12, tip elements of half the size, polar order 30, rim strips), with the
+## sweep's solver options: from the dataset's Ca = 9 in steps of 1/32 (Ca = 9 + 1/16 fails from
+## 9 on both), then of 1/16 once the secant runs through two states 1/32 apart; one Newton solve
+## to 1e-6 a step, halved on failure. 10-14 min a step on four rings, 15-45 min on the
+## finer one, one core each: hours. Each state is kept in data/branch_end_states and its row in
+## data/branch_ends.parquet, so a rerun goes on from the last two saved states (--resume).
+## `make -j2 branch-end-c05` runs both resolutions at once.
+C05_END := --branch skalak_C0.5 --from-Ca 9 --previous 8.75 --step 0.03125 --grow 2 \
+	--max-step 0.0625 --min-step 0.0078 \
+	--Ca-max 10 --options fd_spacing=0.001 exact_stiffness=1 --resume \
+	--save-states $(DATA)/branch_end_states --parquet $(DATA)/branch_ends.parquet
+branch-end-c05: branch-end-c05-sweep branch-end-c05-fine
+branch-end-c05-sweep: $(STAMP)
+	NUMBA_NUM_THREADS=1 $(BIN)/python studies/branch_end.py $(C05_END) \
+	    --resolutions auto:curvature=fit,refine_start=1
+branch-end-c05-fine: $(STAMP)
+	NUMBA_NUM_THREADS=1 $(BIN)/python studies/branch_end.py $(C05_END) \
+	    --resolutions auto:12,0.5,30,rim=3,rim_resolve=4,curvature=fit
 
 ## mesh-options: which refinement removes the error of the smooth parts (issue 10): the
 ## dataset's policy, order 12, and order 10 with strips graded towards the rim (1 or 2), each

@@ -20,6 +20,10 @@ last with ``--seed``), and ``--options`` passes solver options to every solve
 C = 0.5).
 
 The table is merged by (branch, resolution): re-running one replaces its rows.
+The rows are written after every converged state, so a run that is stopped
+keeps them; ``--resume`` goes on with such a run from its last saved state
+(``--seed``, or by default the last state saved under ``--save-states``),
+keeping the rows up to it.
 """
 import argparse
 import time
@@ -50,8 +54,16 @@ def fold_fit(Ca, Lc, n=5):
 
 
 def run(law, C, seed, resolution, step, min_step, ca_max, max_states, log, options=None,
-        save_dir=None, previous=None):
-    rows = []
+        save_dir=None, previous=None, earlier=(), on_state=None, grow=1.0, max_step=None,
+        verbose=False):
+    """The continuation from ``seed`` at one resolution: its state rows and the
+    end row.  ``earlier`` are state rows of the same run before the seed (a
+    resumed run); ``on_state(rows)`` is called with all state rows so far after
+    each converged state (so that a killed run keeps them).  After a converged
+    step the next is ``grow`` times longer, up to ``max_step`` (default: the
+    first step), except for the two steps after a failure."""
+    max_step = step if max_step is None else max_step
+    rows = list(earlier)
     options = options or {}
     t0 = time.perf_counter()
     cur = capscale.solve(law, C, seed.Ca, resolution=resolution, initial=seed, **options)
@@ -72,20 +84,32 @@ def run(law, C, seed, resolution, step, min_step, ca_max, max_states, log, optio
             f"residual {st.residual:.1e} ({sec:.0f} s)")
         if save_dir is not None:   # a later run can go on from here with --seed
             st.save(Path(save_dir) / f"Ca_{st.Ca:.6f}.npz")
+        if on_state is not None:
+            on_state(pd.DataFrame(rows))
 
-    add(cur, time.perf_counter() - t0)
-    while h >= min_step and len(rows) < max_states and cur.Ca < ca_max - 1e-12:
+    if not rows or abs(rows[-1]["Ca"] - cur.Ca) > 1e-12:   # a resumed run has its seed's row
+        add(cur, time.perf_counter() - t0)
+    n0 = len(rows) - 1
+    calm = 0
+    while h >= min_step and len(rows) - n0 < max_states and cur.Ca < ca_max - 1e-12:
         Ca = min(round(cur.Ca + h, 12), ca_max)
         t = time.perf_counter()
+        if verbose:
+            log(f"{resolution}: step to Ca = {Ca:.6g}")
         st = capscale.solve(law, C, Ca, resolution=resolution, initial=cur, previous=prev,
-                            min_step_fraction=1.0, **options)
+                            min_step_fraction=1.0, verbose=verbose, **options)
         if st.converged:
             add(st, time.perf_counter() - t)
             prev, cur = cur, st
+            if calm:   # the step grows again only two steps after a failure
+                calm -= 1
+            else:
+                h = min(h * grow, max_step)
         else:
             fail = (Ca, st.reason)
             log(f"{resolution}: Ca = {Ca:.6g} failed ({st.reason}); step {h:g} -> {h / 2:g}")
             h /= 2
+            calm = 2
     states = pd.DataFrame(rows)
     fCa, fLc = fold_fit(states.Ca, states.Lc)
     end = dict(kind="end", Ca=cur.Ca, Lc=float(states.Lc.iloc[-1]),
@@ -95,6 +119,15 @@ def run(law, C, seed, resolution, step, min_step, ca_max, max_states, log, optio
                ended=bool(h < min_step), fold_Ca=fCa, fold_Lc=fLc,
                seconds=time.perf_counter() - t0)
     return pd.concat([states, pd.DataFrame([end])], ignore_index=True)
+
+
+def last_saved(folder, law, C):
+    """The converged states of (law, C) saved in ``folder``, by Ca."""
+    if folder is None or not Path(folder).is_dir():
+        return []
+    states = [capscale.load(f) for f in Path(folder).glob("Ca_*.npz")]
+    return sorted((s for s in states if s.converged and (s.law, s.C) == (law, C)),
+                  key=lambda s: s.Ca)
 
 
 def main():
@@ -108,6 +141,13 @@ def main():
     ap.add_argument("--step", type=float, required=True, help="first Ca step")
     ap.add_argument("--min-step", type=float, required=True,
                     help="the end is where a step below this fails")
+    ap.add_argument("--grow", type=float, default=1.0,
+                    help="after a converged step the next is this many times longer "
+                         "(default 1: steps only halve)")
+    ap.add_argument("--max-step", type=float, default=None,
+                    help="longest step with --grow (default: --step)")
+    ap.add_argument("--verbose", action="store_true",
+                    help="print the Newton and GMRES iterations of every step")
     ap.add_argument("--Ca-max", type=float, default=np.inf)
     ap.add_argument("--max-states", type=int, default=200)
     ap.add_argument("--parquet", default=str(data_dir() / "branch_ends.parquet"))
@@ -119,6 +159,10 @@ def main():
                          "first step starts from the seed itself)")
     ap.add_argument("--save-states", default=None,
                     help="save each converged state to <this>/<branch>/<resolution>/")
+    ap.add_argument("--resume", action="store_true",
+                    help="go on with the table's run of this branch and resolution: keep "
+                         "its state rows up to the seed's Ca; without --seed, the seed and "
+                         "the secant's previous state are the last two in --save-states")
     a = ap.parse_args()
     if a.seed:
         seed = capscale.load(a.seed)
@@ -145,18 +189,47 @@ def main():
             raise SystemExit(f"--previous {a.previous}: not another state of {a.branch}")
         print(f"first secant through Ca = {previous.Ca:g}", flush=True)
     out = Path(a.parquet)
-    for res in a.resolutions:
-        d = run(law, C, seed, res, a.step, a.min_step, a.Ca_max, a.max_states,
-                lambda s: print(s, flush=True), options=dict(a.options),
-                save_dir=None if a.save_states is None
-                else Path(a.save_states) / a.branch / res.replace(":", "_"),
-                previous=previous)
+    options = " ".join(f"{k}={v:g}" for k, v in a.options)
+
+    def labelled(d, res):
+        d = d.copy()
         d.insert(0, "resolution", res)
         d.insert(0, "C", C)   # 0 for a law without hardness, as in the dataset
         d.insert(0, "law", law)
         d.insert(0, "branch", a.branch)
         d["version"] = capscale.__version__
-        d["options"] = " ".join(f"{k}={v:g}" for k, v in a.options)
+        d["options"] = options
+        return d
+
+    for res in a.resolutions:
+        save_dir = (None if a.save_states is None
+                    else Path(a.save_states) / a.branch / res.replace(":", "_"))
+        seed_r, previous_r = seed, previous
+        if a.resume and a.seed is None:   # go on from the run's last two saved states
+            saved = last_saved(save_dir, law, C)
+            if saved:
+                seed_r, previous_r = saved[-1], (saved[-2] if len(saved) > 1 else previous)
+                print(f"{res}: resuming from the saved state at Ca = {seed_r.Ca:g}", flush=True)
+        earlier = []
+        if a.resume and out.is_file():
+            old = pd.read_parquet(out)
+            old = old[(old.branch == a.branch) & (old.resolution == res)
+                      & (old.kind == "state") & (old.Ca < seed_r.Ca + 1e-12)]
+            if (old.options.fillna("") != options).any():
+                raise SystemExit(f"--resume: the table's run of {a.branch} {res} has other "
+                                 f"solver options ({set(old.options)} against {options!r})")
+            cols = [c for c in old.columns if c not in
+                    ("branch", "law", "C", "resolution", "version", "options")]
+            earlier = old[cols].dropna(axis=1, how="all").to_dict("records")
+            print(f"{res}: resuming after {len(earlier)} states of the table", flush=True)
+        d = run(law, C, seed_r, res, a.step, a.min_step, a.Ca_max, a.max_states,
+                lambda s: print(s, flush=True), options=dict(a.options),
+                save_dir=save_dir, previous=previous_r, earlier=earlier,
+                grow=a.grow, max_step=a.max_step, verbose=a.verbose,
+                # the rows so far, replacing the run's rows: a killed run keeps them
+                on_state=lambda rows, res=res: write(labelled(rows, res), out, append=True,
+                                                     key=("branch", "resolution")))
+        d = labelled(d, res)
         write(d, out, append=True, key=("branch", "resolution"))   # a re-run replaces its run
         e = d[d.kind == "end"].iloc[0]
         print(f"{a.branch} {res}: last Ca = {e.Ca:.6g} (Lc {e.Lc:.5f}), failed at "

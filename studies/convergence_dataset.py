@@ -124,6 +124,9 @@ def main():
     ap.add_argument("--reuse", action="store_true",
                     help="measure a converged fine state already in --save-states instead of "
                     "solving it again")
+    ap.add_argument("--retry", action="store_true",
+                    help="solve again the states whose fine solve failed (e.g. with other "
+                    "--options; they do not change the converged state, only the path)")
     ap.add_argument("--remeasure", action="store_true",
                     help="solve nothing: measure again the table's rows of these branches, "
                     "the dataset rows from --states and the fine rows from --save-states "
@@ -148,8 +151,10 @@ def main():
     done = set()
     if Path(a.parquet).is_file():
         old = pd.read_parquet(a.parquet)
-        done = {(r.law, round(r.C, 10), round(r.Ca, 10))
-                for r in old[old.resolution == label].itertuples()}
+        rows = old[old.resolution == label]
+        if a.retry:   # a fine solve that failed is not done
+            rows = rows[rows.converged.fillna(False).astype(bool)]
+        done = {(r.law, round(r.C, 10), round(r.Ca, 10)) for r in rows.itertuples()}
     tasks = []
     for b in a.branches:
         states = sorted(((capscale.load(f), f) for f in (root / b).glob("Ca_*.npz")),

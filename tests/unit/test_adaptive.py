@@ -120,14 +120,40 @@ def test_refine_start_resolves_the_start_on_the_finer_mesh_before_stepping():
     calls.clear()
     solve_adaptive(fake_solve, "skalak", 1.0, 1.5, q, initial=start)
     assert calls[0][0] == 1.5
-    # the refinement fails: the step is taken from the start as without the option
+    # the refinement fails: the step is taken from the start as without the option,
+    # and the failed re-solve's work is counted in the state
     calls.clear()
     fail_at.append(2.0)
-    solve_adaptive(fake_solve, "skalak", 1.0, 2.5, q, initial=start, previous=prev)
+    st = solve_adaptive(fake_solve, "skalak", 1.0, 2.5, q, initial=start, previous=prev)
     assert calls[:2] == [(2.0, finer, 2.0, 1), (2.5, finer, 2.0, 1)]
+    assert st.converged and st.iterations == len(calls)
+    assert st.wall_time == pytest.approx(sum(1.0 for _ in calls))
     assert TipPolicy.parse("auto:refine_start=1").refine_start == 1
     with pytest.raises(ValueError):
         TipPolicy(refine_start=2)
+
+
+def test_a_failed_refinement_keeps_the_coarser_state_with_the_work_of_both():
+    """Without a predictor the step's rings are the start's; the tip then
+    needs more, and when that re-solve fails the state is the coarser one,
+    says why, and counts the failed solve's iterations and time."""
+    from dataclasses import replace
+    calls = []
+
+    def fake_solve(law, C, Ca, resolution, initial=None, previous=None, quadrature=None, **kw):
+        calls.append(resolution.layers)
+        st = _cone_state(resolution, Ca, 0.1 * np.exp(-2.0 * Ca))
+        if len(calls) > 1:   # every re-solve on more rings fails
+            st = replace(st, converged=False, reason="stand-in failure")
+        return st
+
+    p = TipPolicy(order=6, **PLAIN)
+    start = _cone_state(p.resolution(1), 1.0, 0.1 * np.exp(-2.0))
+    st = solve_adaptive(fake_solve, "skalak", 1.0, 2.5, p, initial=start)
+    assert len(calls) == 2 and calls[1] > calls[0]
+    assert st.converged and st.resolution.layers == calls[0]
+    assert "refinement" in st.reason and "stand-in failure" in st.reason
+    assert st.iterations == 2 and st.linear_iterations == 4 and st.wall_time == 2.0
 
 
 def test_rim_strips_are_the_fewest_that_resolve_the_rim_curvature():

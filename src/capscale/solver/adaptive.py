@@ -354,12 +354,11 @@ def solve_adaptive(solve, law, C, Ca, policy: TipPolicy, initial=None, previous=
                       quadrature=policy.quadrature(layers, quadrature, strips), **kw)
         if start.converged:
             initial = start
-        else:   # step from the start resampled, as without the option
-            start = None
+        # else: step from the start resampled, as without the option
     st = solve(law, C, Ca, resolution=res, initial=initial, previous=previous,
                quadrature=policy.quadrature(layers, quadrature, strips), **kw)
-    if start is not None:
-        st = _with_work_of(start, st)
+    if start is not None:   # its work counts, converged or not (a failed one's history does not)
+        st = _with_work_of(start, st, history=start.converged)
     for _ in range(MAX_REFINEMENTS):
         if not st.converged:
             break
@@ -370,9 +369,11 @@ def solve_adaptive(solve, law, C, Ca, policy: TipPolicy, initial=None, previous=
         finer = solve(law, C, Ca, resolution=policy.resolution(need, need_strips), initial=st,
                       quadrature=policy.quadrature(need, quadrature, need_strips), **kw)
         if not finer.converged:
-            # keep the coarser converged state, and say why it was not refined
-            st = replace(st, reason=f"converged; refinement to {need} tip layers and "
-                                    f"{need_strips} rim strips failed ({finer.reason})")
+            # keep the coarser converged state (with the failed solve's work), and say
+            # why it was not refined
+            st = replace(_with_work_of(finer, st, history=False),
+                         reason=f"converged; refinement to {need} tip layers and "
+                                f"{need_strips} rim strips failed ({finer.reason})")
             break
         st = _with_work_of(st, finer)
     return st

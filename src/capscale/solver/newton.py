@@ -18,6 +18,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields, replace
 
+import time
+
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse.linalg as spla
@@ -545,6 +547,7 @@ class Newton:
         it, info, lu, R = 0, None, None, None
         plan = plan_x = None
         umax = verr = np.nan
+        t0 = time.perf_counter()
         for it in range(self.opt.max_newton + 1):
             x, _ = self.unpack(z)
             bad = self.p.inadmissible(x)
@@ -562,7 +565,7 @@ class Newton:
             self.history.append(umax)
             if self.verbose:
                 print(f"  newton {it}: max|u|/Ca={umax:.3e} dV/V={verr:.1e} m={z[-1]:.2e} "
-                      f"gmres={self.n_gmres}")
+                      f"gmres={self.n_gmres} ({time.perf_counter() - t0:.1f} s)", flush=True)
             if verdict is not None:
                 reason = verdict
                 break

@@ -99,7 +99,11 @@ class Problem:
         return None
 
 
-def velocity(law, C, Ca, x, resolution=None):
-    """Membrane velocity of the shape ``x`` (octant nodes) - for checks."""
-    prob = Problem.make(law, C, Ca, resolution)
+def velocity(law, C, Ca, x, resolution=None, quadrature=None):
+    """Membrane velocity of the shape ``x`` (octant nodes) - for checks.
+
+    ``quadrature``: the single-layer rule, as a state file records it
+    (``state.quadrature``); the states of the tip policies are solved with
+    their own rule, and their velocity is only small with it."""
+    prob = Problem.make(law, C, Ca, resolution, quadrature=quadrature)
     return prob.velocity(np.asarray(x, dtype=float))

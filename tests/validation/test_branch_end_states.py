@@ -1,0 +1,87 @@
+"""The branch-end runs whose states are kept (data/branch_end_states, from
+``make branch-end-c05``): every state row of data/branch_ends.parquet is a
+saved state's measurement, and the saved states are steady, recomputed here
+with the solver's velocity independently of the driver."""
+import numpy as np
+import pandas as pd
+import pytest
+
+import capscale
+from capscale.analysis.measure import measure
+from capscale.dataset import data_dir
+from capscale.solver.geometry import build_mesh
+from capscale.solver.surface import element_geometry, nodal_normals
+
+STATES = data_dir() / "branch_end_states"
+MEASURED = ("Lc", "Sc", "Wc", "area_ratio", "C_xy", "C_xz", "tau_W_y", "tau_W_x")
+
+
+def runs():
+    """(branch, resolution, folder) of every kept run."""
+    if not STATES.is_dir():
+        return []
+    return [(b.name, r.name, r) for b in sorted(STATES.iterdir()) if b.is_dir()
+            for r in sorted(r for r in b.iterdir() if r.is_dir())]
+
+
+@pytest.fixture(scope="module")
+def table():
+    return pd.read_parquet(data_dir() / "branch_ends.parquet")
+
+
+def rows_of(table, branch, folder_name):
+    """The table's state rows of a run (its folder name is the resolution with
+    ':' replaced by '_')."""
+    t = table[(table.branch == branch) & (table.kind == "state")]
+    return t[t.resolution.str.replace(":", "_") == folder_name].sort_values("Ca")
+
+
+@pytest.mark.parametrize("branch,res,folder", runs(), ids=[f"{b}-{r}" for b, r, _ in runs()])
+def test_each_row_is_a_saved_state(table, branch, res, folder):
+    rows = rows_of(table, branch, res)
+    files = sorted(folder.glob("Ca_*.npz"))
+    assert len(rows) >= 1 and len(files) >= 1
+    saved = {round(capscale.load(f).Ca, 9): f for f in files}
+    for r in rows.itertuples():
+        assert round(r.Ca, 9) in saved, f"{branch} {res}: no saved state at Ca = {r.Ca}"
+    for f in files:
+        st = capscale.load(f)
+        assert st.converged and st.residual <= 1e-6, (f.name, st.residual)
+        m = measure(st)
+        r = rows[np.isclose(rows.Ca, st.Ca, rtol=0, atol=1e-9)]
+        assert len(r) == 1, f.name
+        for k in MEASURED:
+            assert getattr(m, k) == pytest.approx(r[k].iloc[0], rel=1e-9, abs=1e-12), (f.name, k)
+    # one branch: the length grows with Ca along the run
+    assert (np.diff(rows.Lc.to_numpy()) > 0).all()
+
+
+@pytest.mark.parametrize("branch,res,folder", runs(), ids=[f"{b}-{r}" for b, r, _ in runs()])
+def test_last_saved_state_is_at_rest(branch, res, folder):
+    """The last state of the run, its velocity recomputed on its own mesh and
+    quadrature rule: at rest to the solver's tolerance, max|u/Ca + m n| <= 1e-6
+    (m the volume multiplier)."""
+    st = max((capscale.load(f) for f in folder.glob("Ca_*.npz")), key=lambda s: s.Ca)
+    u = capscale.velocity(st.law, st.C, st.Ca, st.x, resolution=st.resolution,
+                          quadrature=st.quadrature) / st.Ca
+    mesh = build_mesh(st.resolution)
+    nu = nodal_normals(mesh, element_geometry(mesh, st.x)[3])
+    assert np.abs(u + st.multiplier * nu).max() <= 1e-6
+
+
+def test_c05_branch_has_no_fold_where_its_tip_goes_slack(table):
+    """C = 0.5 past Ca = 6, the dataset's states and the end run's: at a fold
+    dLc/dCa would diverge; here it keeps falling slowly (0.49 at Ca = 6 to
+    0.44 at 9), through the Ca where the tip goes slack (tau_W_x < 0 from
+    8.75).  So where the continuation stalls it is not at a turning point."""
+    from capscale.dataset import load_table, select_branch
+
+    d = select_branch(load_table(), "skalak", 0.5)
+    d = d[d.Ca >= 6.0][["Ca", "Lc", "tau_W_x"]]
+    e = table[(table.branch == "skalak_C0.5") & (table.kind == "state")
+              & table.resolution.str.startswith("auto:curvature=fit")][["Ca", "Lc", "tau_W_x"]]
+    r = pd.concat([d, e[e.Ca > d.Ca.max() + 1e-9]]).sort_values("Ca")
+    assert (r.tau_W_x.iloc[-1] < 0) and (r.tau_W_x.iloc[0] > 0)
+    slope = np.diff(r.Lc.to_numpy()) / np.diff(r.Ca.to_numpy())
+    assert (slope > 0).all()
+    assert slope[-1] <= slope[0] and slope[-1] <= 1.05 * np.median(slope), slope
