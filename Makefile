@@ -203,22 +203,23 @@ branch-ends: $(STAMP)
 ## branch-end-c05: where the C = 0.5 branch ends (issue 10, item 2), at the sweep's policy and a
 ## finer one (order 12, tip elements of half the size, polar order 30, rim strips), with the
 ## sweep's solver options: from the dataset's Ca = 9 in steps of 1/32 (Ca = 9 + 1/16 fails from
-## 9 on both), then of 1/16 once the secant runs through two states 1/32 apart; one Newton solve
-## to 1e-6 a step, halved on failure. 10-14 min a step on four rings, 15-45 min on the
-## finer one, one core each: hours. Each state is kept in data/branch_end_states and its row in
+## 9 on both), each step after a converged one twice as long (up to 1/8 on four rings, 1/16 on
+## the finer one), none longer for two steps after a failure; one Newton solve to 1e-6 a
+## step, halved on failure. 4-17 min a step on four rings, 15-45 min on the finer one, one
+## core each: hours. Each state is kept in data/branch_end_states and its row in
 ## data/branch_ends.parquet, so a rerun goes on from the last two saved states (--resume).
 ## `make -j2 branch-end-c05` runs both resolutions at once.
 C05_END := --branch skalak_C0.5 --from-Ca 9 --previous 8.75 --step 0.03125 --grow 2 \
-	--max-step 0.0625 --min-step 0.0078 \
+	--min-step 0.0078 \
 	--Ca-max 10 --options fd_spacing=0.001 exact_stiffness=1 --resume \
 	--save-states $(DATA)/branch_end_states --parquet $(DATA)/branch_ends.parquet
 branch-end-c05: branch-end-c05-sweep branch-end-c05-fine
 branch-end-c05-sweep: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python studies/branch_end.py $(C05_END) \
-	    --resolutions auto:curvature=fit,refine_start=1
+	    --max-step 0.125 --resolutions auto:curvature=fit,refine_start=1
 branch-end-c05-fine: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python studies/branch_end.py $(C05_END) \
-	    --resolutions auto:12,0.5,30,rim=3,rim_resolve=4,curvature=fit
+	    --max-step 0.0625 --resolutions auto:12,0.5,30,rim=3,rim_resolve=4,curvature=fit
 
 ## mesh-options: which refinement removes the error of the smooth parts (issue 10): the
 ## dataset's policy, order 12, and order 10 with strips graded towards the rim (1 or 2), each
