@@ -126,8 +126,9 @@ def test_refine_start_resolves_the_start_on_the_finer_mesh_before_stepping():
     fail_at.append(2.0)
     st = solve_adaptive(fake_solve, "skalak", 1.0, 2.5, q, initial=start, previous=prev)
     assert calls[:2] == [(2.0, finer, 2.0, 1), (2.5, finer, 2.0, 1)]
+    # bookkeeping, not timing: each stand-in solve reports wall_time = 1.0
     assert st.converged and st.iterations == len(calls)
-    assert st.wall_time == pytest.approx(sum(1.0 for _ in calls))
+    assert st.wall_time == pytest.approx(float(len(calls)))
     assert TipPolicy.parse("auto:refine_start=1").refine_start == 1
     with pytest.raises(ValueError):
         TipPolicy(refine_start=2)
@@ -153,6 +154,7 @@ def test_a_failed_refinement_keeps_the_coarser_state_with_the_work_of_both():
     assert len(calls) == 2 and calls[1] > calls[0]
     assert st.converged and st.resolution.layers == calls[0]
     assert "refinement" in st.reason and "stand-in failure" in st.reason
+    # bookkeeping, not timing: each stand-in solve reports wall_time = 1.0
     assert st.iterations == 2 and st.linear_iterations == 4 and st.wall_time == 2.0
 
 

@@ -16,9 +16,8 @@ GMRES needs few iterations.  A backtracking line search on |R| globalises.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields, replace
-
 import time
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 import scipy.linalg as sla
