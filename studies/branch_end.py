@@ -40,6 +40,12 @@ from capscale.dataset import data_dir, load_table, state_of
 from capscale.solver.laws import get_law
 
 
+# a saved state of the run is taken as the resumed run's seed without a new
+# solve when its residual, recomputed with a plan made at its shape, is within
+# this (the solve's 1e-6 and the frozen plan's quadrature error)
+RESUME_TOL = 2e-6
+
+
 def fold_fit(Ca, Lc, n=5):
     """(Ca*, Lc*) of the parabola Ca = a + b Lc + c Lc^2 through the last n
     states (least squares); NaN when it has no maximum (c >= 0)."""
@@ -55,18 +61,23 @@ def fold_fit(Ca, Lc, n=5):
 
 def run(law, C, seed, resolution, step, min_step, ca_max, max_states, log, options=None,
         save_dir=None, previous=None, earlier=(), on_state=None, grow=1.0, max_step=None,
-        verbose=False):
+        verbose=False, seed_solved=False):
     """The continuation from ``seed`` at one resolution: its state rows and the
     end row.  ``earlier`` are state rows of the same run before the seed (a
     resumed run); ``on_state(rows)`` is called with all state rows so far after
     each converged state (so that a killed run keeps them).  After a converged
     step the next is ``grow`` times longer, up to ``max_step`` (default: the
-    first step), except for the two steps after a failure."""
+    first step), except for the two steps after a failure.  ``seed_solved``:
+    the seed is a state of this run (a resume), used as it is when its
+    recomputed residual shows it at rest, instead of being solved again."""
     max_step = step if max_step is None else max_step
     rows = list(earlier)
     options = options or {}
     t0 = time.perf_counter()
-    cur = capscale.solve(law, C, seed.Ca, resolution=resolution, initial=seed, **options)
+    if seed_solved and seed.converged and capscale.steady_residual(seed) <= RESUME_TOL:
+        cur = seed
+    else:
+        cur = capscale.solve(law, C, seed.Ca, resolution=resolution, initial=seed, **options)
     if not cur.converged:
         raise SystemExit(f"{resolution}: the seed Ca = {seed.Ca} does not converge "
                          f"({cur.reason})")
@@ -204,11 +215,12 @@ def main():
     for res in a.resolutions:
         save_dir = (None if a.save_states is None
                     else Path(a.save_states) / a.branch / res.replace(":", "_"))
-        seed_r, previous_r = seed, previous
+        seed_r, previous_r, solved = seed, previous, False
         if a.resume and a.seed is None:   # go on from the run's last two saved states
             saved = last_saved(save_dir, law, C)
             if saved:
                 seed_r, previous_r = saved[-1], (saved[-2] if len(saved) > 1 else previous)
+                solved = True
                 print(f"{res}: resuming from the saved state at Ca = {seed_r.Ca:g}", flush=True)
         earlier = []
         if a.resume and out.is_file():
@@ -225,7 +237,7 @@ def main():
         d = run(law, C, seed_r, res, a.step, a.min_step, a.Ca_max, a.max_states,
                 lambda s: print(s, flush=True), options=dict(a.options),
                 save_dir=save_dir, previous=previous_r, earlier=earlier,
-                grow=a.grow, max_step=a.max_step, verbose=a.verbose,
+                grow=a.grow, max_step=a.max_step, verbose=a.verbose, seed_solved=solved,
                 # the rows so far, replacing the run's rows: a killed run keeps them
                 on_state=lambda rows, res=res: write(labelled(rows, res), out, append=True,
                                                      key=("branch", "resolution")))

@@ -10,9 +10,9 @@ from ._version import __version__
 configure_numba_cache()
 from .solver.geometry import Resolution, build_mesh  # noqa: E402 (after the cache set-up)
 from .solver.state import State, StateFileError  # noqa: E402
-from .solver.steady import SolverOptions, solve, velocity  # noqa: E402
+from .solver.steady import SolverOptions, solve, steady_residual, velocity  # noqa: E402
 
 load = State.load
 
 __all__ = ["Resolution", "SolverOptions", "State", "StateFileError", "build_mesh", "load",
-           "solve", "velocity", "__version__"]
+           "solve", "steady_residual", "velocity", "__version__"]

@@ -1,4 +1,5 @@
 """The steady-state driver: convergence, conservation, provenance, failures."""
+import dataclasses
 import json
 
 import numpy as np
@@ -21,6 +22,19 @@ def test_converged_state_is_at_rest(state_c1):
     assert np.abs(u).max() <= 2e-6 * 0.5
     Lc, Sc, Wc = st.extents()
     assert Lc > 1.3 and Sc < 0.8 and Lc * Sc * Wc == pytest.approx(1.0, rel=0.3)
+
+
+def test_steady_residual_is_the_solver_stopping_quantity(state_c1):
+    """capscale.steady_residual recomputes max|u/Ca + m n| from the saved
+    shape, with a quadrature plan made at that shape: within the tolerance of
+    a converged state (the driver's last residuals use a plan frozen a few
+    steps earlier, which differs by the plan's quadrature error, here 1.6e-7
+    against 8.5e-7), and far larger once the shape is moved off it."""
+    st = state_c1
+    r = capscale.steady_residual(st)
+    assert r <= 2e-6 and st.residual <= 1e-6
+    moved = dataclasses.replace(st, x=st.x * np.array([1.001, 1.0, 1.0]))
+    assert capscale.steady_residual(moved) > 100 * max(r, 1e-9)
 
 
 def test_provenance_and_roundtrip(state_c1, tmp_path):

@@ -9,8 +9,6 @@ import pytest
 import capscale
 from capscale.analysis.measure import measure
 from capscale.dataset import data_dir
-from capscale.solver.geometry import build_mesh
-from capscale.solver.surface import element_geometry, nodal_normals
 
 STATES = data_dir() / "branch_end_states"
 MEASURED = ("Lc", "Sc", "Wc", "area_ratio", "C_xy", "C_xz", "tau_W_y", "tau_W_x")
@@ -62,11 +60,7 @@ def test_last_saved_state_is_at_rest(branch, res, folder):
     quadrature rule: at rest to the solver's tolerance, max|u/Ca + m n| <= 1e-6
     (m the volume multiplier)."""
     st = max((capscale.load(f) for f in folder.glob("Ca_*.npz")), key=lambda s: s.Ca)
-    u = capscale.velocity(st.law, st.C, st.Ca, st.x, resolution=st.resolution,
-                          quadrature=st.quadrature) / st.Ca
-    mesh = build_mesh(st.resolution)
-    nu = nodal_normals(mesh, element_geometry(mesh, st.x)[3])
-    assert np.abs(u + st.multiplier * nu).max() <= 1e-6
+    assert capscale.steady_residual(st) <= 1e-6
 
 
 def test_c05_branch_has_no_fold_where_its_tip_goes_slack(table):
@@ -85,3 +79,33 @@ def test_c05_branch_has_no_fold_where_its_tip_goes_slack(table):
     slope = np.diff(r.Lc.to_numpy()) / np.diff(r.Ca.to_numpy())
     assert (slope > 0).all()
     assert slope[-1] <= slope[0] and slope[-1] <= 1.05 * np.median(slope), slope
+
+
+def test_a_resumed_run_takes_its_saved_seed_without_solving_it_again(monkeypatch):
+    """studies/branch_end.py --resume: a saved state of the run that is at rest
+    is the seed as it is (the first solve is the step's); a seed moved off
+    rest is solved again first."""
+    import dataclasses
+    import sys
+
+    studies = str(data_dir().parent / "studies")
+    sys.path.insert(0, studies)
+    try:
+        import branch_end
+    finally:
+        sys.path.remove(studies)
+    seed = capscale.solve("skalak", 1.0, 0.5, resolution=6)
+    calls = []
+    solve = capscale.solve
+
+    def counted(law, C, Ca, **kw):
+        calls.append(Ca)
+        return solve(law, C, Ca, **kw)
+
+    monkeypatch.setattr(capscale, "solve", counted)
+    quiet = lambda s: None  # noqa: E731
+    for st, first in [(seed, 0.55), (dataclasses.replace(seed, x=seed.x * 1.001), 0.5)]:
+        calls.clear()
+        d = branch_end.run("skalak", 1.0, st, 6, 0.05, 0.01, 0.55, 5, quiet, seed_solved=True)
+        assert calls[0] == pytest.approx(first)
+        assert d[d.kind == "state"].Ca.max() == pytest.approx(0.55)

@@ -20,7 +20,7 @@ from .geometry import OctantMesh, build_mesh
 from .laws import check_law
 from .quadrature import DEFAULT_RULE, QuadratureRule
 from .stokes import plan_single_layer, single_layer_apply
-from .surface import Reference, element_geometry, membrane_traction
+from .surface import Reference, element_geometry, membrane_traction, nodal_normals
 
 V0 = 4.0 * np.pi / 3.0          # volume of the rest sphere (units a^3)
 EXTENSION = np.array([1.0, -1.0, 0.0])   # u_inf = G (x, -y, 0)
@@ -107,3 +107,18 @@ def velocity(law, C, Ca, x, resolution=None, quadrature=None):
     their own rule, and their velocity is only small with it."""
     prob = Problem.make(law, C, Ca, resolution, quadrature=quadrature)
     return prob.velocity(np.asarray(x, dtype=float))
+
+
+def steady_residual(state) -> float:
+    """max|u/Ca + m n| of a saved state, recomputed from its shape on its own
+    mesh and quadrature rule (m its volume multiplier per unit Ca, n the nodal
+    normal), with a quadrature plan made at that shape: an independent check
+    that a state file is at rest.  It differs from ``state.residual`` by the
+    plan's quadrature error, since Newton freezes its plan near convergence
+    (e.g. 1.6e-7 recorded, 8.5e-7 recomputed for C = 1, Ca = 0.5 at order 8)."""
+    prob = Problem.make(state.law, state.C, state.Ca, state.resolution,
+                        quadrature=state.quadrature)
+    x = np.asarray(state.x, dtype=float)
+    u = prob.velocity(x) / max(prob.Ca, 1e-12)
+    nu = nodal_normals(prob.mesh, element_geometry(prob.mesh, x)[3])
+    return float(np.abs(u + state.multiplier * nu).max())

@@ -20,14 +20,15 @@ from .geometry import Resolution
 from .interpolation import resample
 from .newton import SolveResult, SolverOptions
 from .numerics import NUMERICS
-from .problem import V0, Problem, velocity
+from .problem import V0, Problem, steady_residual, velocity
 from .state import State
 from .surface import area_volume
 
 # how a solve from a neighbouring state follows the branch in Ca
 CONTINUATIONS = ("natural", "arclength")
 
-__all__ = ["DEFAULT_RESOLUTION", "Problem", "SolverOptions", "resample", "solve", "velocity"]
+__all__ = ["DEFAULT_RESOLUTION", "Problem", "SolverOptions", "resample", "solve",
+           "steady_residual", "velocity"]
 
 
 def _as_state(s, name):
