@@ -23,7 +23,7 @@ The table is merged by (branch, resolution): re-running one replaces its rows.
 The rows are written after every converged state, so a run that is stopped
 keeps them; ``--resume`` goes on with such a run from its last saved state
 (``--seed``, or by default the last state saved under ``--save-states``),
-keeping the rows up to it.
+keeping the rows up to it, with the step that reached that state.
 """
 import argparse
 import time
@@ -215,13 +215,16 @@ def main():
     for res in a.resolutions:
         save_dir = (None if a.save_states is None
                     else Path(a.save_states) / a.branch / res.replace(":", "_"))
-        seed_r, previous_r, solved = seed, previous, False
+        seed_r, previous_r, solved, step = seed, previous, False, a.step
         if a.resume and a.seed is None:   # go on from the run's last two saved states
             saved = last_saved(save_dir, law, C)
             if saved:
                 seed_r, previous_r = saved[-1], (saved[-2] if len(saved) > 1 else previous)
                 solved = True
-                print(f"{res}: resuming from the saved state at Ca = {seed_r.Ca:g}", flush=True)
+                if len(saved) > 1:   # with the step that reached it, as the run would have
+                    step = min(saved[-1].Ca - saved[-2].Ca, a.max_step or a.step)
+                print(f"{res}: resuming from the saved state at Ca = {seed_r.Ca:g}, "
+                      f"step {step:g}", flush=True)
         earlier = []
         if a.resume and out.is_file():
             old = pd.read_parquet(out)
@@ -234,7 +237,7 @@ def main():
                     ("branch", "law", "C", "resolution", "version", "options")]
             earlier = old[cols].dropna(axis=1, how="all").to_dict("records")
             print(f"{res}: resuming after {len(earlier)} states of the table", flush=True)
-        d = run(law, C, seed_r, res, a.step, a.min_step, a.Ca_max, a.max_states,
+        d = run(law, C, seed_r, res, step, a.min_step, a.Ca_max, a.max_states,
                 lambda s: print(s, flush=True), options=dict(a.options),
                 save_dir=save_dir, previous=previous_r, earlier=earlier,
                 grow=a.grow, max_step=a.max_step, verbose=a.verbose, seed_solved=solved,
