@@ -180,7 +180,12 @@ def _cmd_stability(args) -> int:
                        "linear stability needs a steady state")
     if args.whole_surface:
         return _whole_surface_stability(st, args)
-    r = leading_modes(st, k=args.k, sigma=args.sigma, method=args.method)
+    from tqdm.auto import tqdm
+
+    progress = sys.stderr.isatty() if args.progress is None else args.progress
+    with tqdm(desc="J v products", unit="product", disable=not progress) as bar:
+        r = leading_modes(st, k=args.k, sigma=args.sigma, method=args.method,
+                          progress=bar.update)
     if vtk:
         st.to_vtk(vtk, fields={f"mode_{i}": r.modes[i].real for i in range(len(r.eigenvalues))})
     out = dict(law=st.law, C=st.C, Ca=st.Ca, resolution=list(st.resolution.as_tuple()),

@@ -123,7 +123,8 @@ def test_davidson_and_arnoldi_agree_on_a_stressed_capsule():
     d = leading_modes(st, k=4, method="davidson", tol=1e-7)
     a = leading_modes(st, k=4, method="arnoldi")
     assert d.eigenvalues == pytest.approx(a.eigenvalues, rel=1e-5)
-    assert d.rightmost.real > 0 and d.residuals.max() <= 1e-7
+    lam = np.abs(d.eigenvalues)     # the iteration's test: against max|theta|
+    assert d.rightmost.real > 0 and (d.residuals * lam).max() <= 1e-7 * lam.max()
     assert d.matvecs < a.matvecs
 
 
@@ -184,8 +185,14 @@ def test_seeded_davidson_finds_the_same_eigenpairs_as_the_plain_one():
     st = solve("skalak", 1.0, 0.5, resolution=5)
     assert st.converged
     plain = leading_modes(st, k=4, seed=False)
-    seeded = leading_modes(st, k=4)
+    ticks = []
+    seeded = leading_modes(st, k=4, progress=lambda: ticks.append(1))
     assert seeded.seed_products > 0 and plain.seed_products == 0
-    assert seeded.residuals.max() <= 1e-7
+    # the progress callback sees every product, seed and exact
+    assert len(ticks) == seeded.matvecs + seeded.seed_products
+    # converged as the iteration tests it, |J u - theta u| <= tol max|theta| |u|
+    # (``residuals`` are relative to each |theta|, so a smaller one may exceed tol)
+    lam = np.abs(seeded.eigenvalues)
+    assert (seeded.residuals * lam).max() <= 1e-7 * lam.max()
     assert np.sort_complex(seeded.eigenvalues) == pytest.approx(
         np.sort_complex(plain.eigenvalues), rel=1e-6)

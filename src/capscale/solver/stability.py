@@ -129,6 +129,16 @@ def _central_operator(rate, x: np.ndarray, kin: Kinematics, move: float | None =
     return spla.LinearOperator((n, n), matvec=jv, dtype=float)
 
 
+def _counted(op, tick):
+    """The LinearOperator ``op`` calling ``tick()`` after each product."""
+    def matvec(v):
+        out = op.matvec(v)
+        tick()
+        return out
+
+    return spla.LinearOperator(op.shape, matvec=matvec, dtype=op.dtype)
+
+
 def jacobian_operator(prob: Problem, x: np.ndarray, spacing: float | None = CENTRAL_SPACING):
     """(J as a LinearOperator on the free coordinates, the Kinematics used).
 
@@ -304,7 +314,8 @@ METHODS = ("davidson", "arnoldi")
 
 def leading_modes(state, k: int = 6, sigma: float | None = None, tol: float | None = None,
                   inner_tol: float = 1e-7, prob: Problem | None = None,
-                  method: str = "davidson", seed: bool = True) -> StabilityResult:
+                  method: str = "davidson", seed: bool = True,
+                  progress=None) -> StabilityResult:
     """The k rightmost eigenvalues of J (units Gs/(mu a)), or with ``sigma``
     the k nearest sigma, sorted by decreasing real part, with their modes, for
     a steady ``state`` (a State, or its node positions with ``prob``).
@@ -332,6 +343,9 @@ def leading_modes(state, k: int = 6, sigma: float | None = None, tol: float | No
     seed; 54 seed products (94 s) and 74 exact ones (1480 s) with it, the
     same eigenvalues to 2.3e-8.
 
+    ``progress``: called with no argument after every product of J (exact
+    or seed), e.g. a tqdm bar's ``update``.
+
     ``method="arnoldi"``: ARPACK in regular mode (which='LR') on the products,
     then refined by shift-invert about the rightmost value found (ARPACK's
     ``tol``, default ARNOLDI_TOL).  Shift-invert
@@ -350,6 +364,8 @@ def leading_modes(state, k: int = 6, sigma: float | None = None, tol: float | No
     if not (isinstance(k, (int, np.integer)) and k >= 1):
         raise ValueError(f"k must be a positive integer, got {k!r}")
     J, kin = jacobian_operator(prob, x)
+    if progress is not None:
+        J = _counted(J, progress)
     n = J.shape[0]
     if k >= n - 1:
         raise ValueError(f"k = {k} eigenvalues need more than {n} free coordinates")
@@ -361,8 +377,10 @@ def leading_modes(state, k: int = 6, sigma: float | None = None, tol: float | No
         V0, seed_products = None, 0
         seeded = seed and sigma is None
         if seeded:
-            _, V0, seed_products, _ = davidson_eigenpairs(
-                seed_operator(prob, x, kin, A).matvec, P, k, None, SEED_TOL)
+            S = seed_operator(prob, x, kin, A)
+            if progress is not None:
+                S = _counted(S, progress)
+            _, V0, seed_products, _ = davidson_eigenpairs(S.matvec, P, k, None, SEED_TOL)
         vals, vecs, products, res = davidson_eigenpairs(
             J.matvec, P, k, sigma, DAVIDSON_TOL if tol is None else tol,
             start=2 * k if seeded else None, V0=V0)
