@@ -5,7 +5,9 @@ import pytest
 
 from capscale.solver.problem import Problem
 from capscale.solver.stability import (approximate_jacobian, davidson_eigenpairs,
-                                       dense_jacobian, jacobian_operator, leading_modes)
+                                       dense_jacobian, jacobian_operator, leading_modes,
+                                       seed_operator)
+from capscale.solver.stokes import single_layer_matrix
 from capscale.solver.surface import area_volume
 
 
@@ -60,6 +62,14 @@ def test_difference_step_is_capped_by_the_node_spacing_on_tip_rings():
         err[spacing] = np.linalg.norm(J.matvec(v) - Pv) / np.linalg.norm(Pv)
     assert err[None] > 1e-5
     assert err[1e-4] < 1e-6 and err[1e-4] < 0.05 * err[1e-3] < 0.05 * err[None]
+    # the seed operator (= P at rest, no load) takes the same cap
+    J, kin = jacobian_operator(prob, x)
+    P = approximate_jacobian(prob, x, kin)
+    A = single_layer_matrix(prob.mesh, x, kin.plan)
+    seed = {s: np.linalg.norm(seed_operator(prob, x, kin, A, spacing=s).matvec(v) - P @ v)
+            for s in (None, 1e-4)}
+    assert seed[None] > 1e-5 * np.linalg.norm(P @ v)
+    assert seed[1e-4] < 0.05 * seed[None]
 
 
 def test_leading_modes_rejects_bad_input():

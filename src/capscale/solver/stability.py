@@ -51,8 +51,7 @@ CENTRAL_EPS = 1e-7
 # 2e-6 / cap: 1.9e-5 at 1e-2, 2e-4 at 1e-3.  Redone with the cap, the
 # stability rows of C = 1 at Ca 0.25, 1.25 and 2.25 (one and two rings) are
 # bit for bit the old ones, and at 3.25 (three rings) the eigenvalues moved by
-# <= 3e-8.  (The seed operator's products, which only start the iteration,
-# are not capped.)
+# <= 3e-8.  The seed operator's products are capped the same way.
 CENTRAL_SPACING = 1e-2
 # the Davidson iteration stops at this relative residual |J u - theta u|/|theta u|
 # (the central-difference products are linear only to ~1e-9 .. 1e-11)
@@ -150,11 +149,14 @@ def jacobian_operator(prob: Problem, x: np.ndarray, spacing: float | None = CENT
     return _central_operator(lambda xp: kin.rate(xp)[0], x, kin, move), kin
 
 
-def seed_operator(prob: Problem, x: np.ndarray, kin: Kinematics, A: np.ndarray):
+def seed_operator(prob: Problem, x: np.ndarray, kin: Kinematics, A: np.ndarray,
+                  spacing: float | None = CENTRAL_SPACING):
     """J with the shape derivative of the Stokes operator on the Newton
     Jacobian's cheap rule (JACOBIAN_RULE) and the exact matrix A at x for the
     rest: a close, cheap approximation of J whose Ritz vectors seed the
-    iteration on the exact products (:func:`leading_modes`)."""
+    iteration on the exact products (:func:`leading_modes`).  Its difference
+    step is capped as J's (``spacing``; None: uncapped): uncapped on tip rings
+    the products are not linear enough for the seed stage to reach SEED_TOL."""
     mesh = prob.mesh
     cheap = cheap_plan(prob, x)
     f0 = prob.traction(x)
@@ -164,7 +166,8 @@ def seed_operator(prob: Problem, x: np.ndarray, kin: Kinematics, A: np.ndarray):
         dAf = single_layer_apply(mesh, xp, f0, cheap) - Af0
         return kin.closed(xp, prob.velocity(xp, A=A) - dAf / (8.0 * np.pi))[0]
 
-    return _central_operator(rate, x, kin)
+    move = None if spacing is None else spacing * node_spacing(mesh, np.asarray(x, float))
+    return _central_operator(rate, x, kin, move)
 
 
 def dense_jacobian(prob: Problem, x: np.ndarray) -> np.ndarray:
