@@ -35,8 +35,18 @@ def spectrum(st, k, tol, max_products):
     t0 = time.perf_counter()
     A = single_layer_matrix(prob.mesh, x, kin.plan)
     P = sb.DenseSpectrum.of(sb.approximate_jacobian(prob, x, kin, A))
-    lamP = P.lam[np.argsort(-P.lam.real)][:k]
-    out = dict(P=lamP, P_seconds=time.perf_counter() - t0)
+    order = np.argsort(-P.lam.real)[:k]
+    lamP = P.lam[order]
+    # where the rightmost mode of P lives: the node of its largest displacement,
+    # and the share of its norm within 0.05 a of the +x tip
+    mode = np.zeros(prob.mesh.n_nodes * 3, dtype=complex)
+    mode[kin.free] = P.S[:, order[0]]
+    amp = np.linalg.norm(mode.reshape(-1, 3), axis=1)
+    near_tip = np.linalg.norm(x - [x[:, 0].max(), 0.0, 0.0], axis=1) < 0.05
+    out = dict(P=lamP, P_seconds=time.perf_counter() - t0,
+               mode_peak_at=x[np.argmax(amp)].tolist(),
+               mode_share_near_tip=float(np.sum(amp[near_tip] ** 2) / np.sum(amp ** 2)),
+               node_spacing=float(sb.node_spacing(prob.mesh, x)))
     yield "P", out
     t0 = time.perf_counter()
     seed = sb.seed_operator(prob, x, kin, A)
@@ -63,6 +73,7 @@ def main():
     ap.add_argument("--tol", type=float, default=1e-6)
     ap.add_argument("--max-products", type=int, default=300)
     ap.add_argument("--json", default=None, help="append one line per state to this file")
+    ap.add_argument("--only-P", action="store_true", help="stage 1 only (minutes a state)")
     a = ap.parse_args()
     for f in a.states:
         st = capscale.load(f)
@@ -71,7 +82,12 @@ def main():
               f"{st.x.shape[0]} nodes", flush=True)
         for stage, out in spectrum(st, a.k, a.tol, a.max_products):
             if stage == "P":
-                print(f"  P      ({out['P_seconds']:.0f} s): {show(out['P'])}", flush=True)
+                print(f"  P      ({out['P_seconds']:.0f} s): {show(out['P'])}; rightmost mode "
+                      f"peaks at x = {np.round(out['mode_peak_at'], 5).tolist()}, "
+                      f"{out['mode_share_near_tip']:.3f} of it within 0.05 a of the tip; "
+                      f"node spacing {out['node_spacing']:.2e}", flush=True)
+                if a.only_P:
+                    break
             elif stage == "seed":
                 print(f"  seed   ({out['seed_products']} products, {out['seed_seconds']:.0f} s, "
                       f"residual <= {out['seed_residuals'].max():.1e}): {show(out['seed'])}",
