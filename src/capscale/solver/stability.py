@@ -155,8 +155,9 @@ def seed_operator(prob: Problem, x: np.ndarray, kin: Kinematics, A: np.ndarray,
     Jacobian's cheap rule (JACOBIAN_RULE) and the exact matrix A at x for the
     rest: a close, cheap approximation of J whose Ritz vectors seed the
     iteration on the exact products (:func:`leading_modes`).  Its difference
-    step is capped as J's (``spacing``; None: uncapped): uncapped on tip rings
-    the products are not linear enough for the seed stage to reach SEED_TOL."""
+    step is capped as J's (``spacing``; None: uncapped), for the same reason:
+    on tip rings an uncapped step carries the truncation of the difference
+    (CENTRAL_SPACING)."""
     mesh = prob.mesh
     cheap = cheap_plan(prob, x)
     f0 = prob.traction(x)
