@@ -68,3 +68,19 @@ def skip_unless_default_numerics(f):
     if made_on != NUMERICS:
         pytest.skip(f"{f} was made on numerics {made_on}, the process runs {NUMERICS}: "
                     f"regenerate it with its make target")
+
+
+def import_study(name: str):
+    """The module of the script studies/<name>.py (studies/ is not a package:
+    its scripts import each other as scripts, so the folder goes on the path
+    for the import only)."""
+    import importlib
+    import sys
+    from pathlib import Path
+
+    studies = str(Path(__file__).resolve().parents[1] / "studies")
+    sys.path.insert(0, studies)
+    try:
+        return importlib.import_module(name)
+    finally:
+        sys.path.remove(studies)

@@ -86,14 +86,10 @@ def test_a_resumed_run_takes_its_saved_seed_without_solving_it_again(monkeypatch
     is the seed as it is (the first solve is the step's); a seed moved off
     rest is solved again first."""
     import dataclasses
-    import sys
 
-    studies = str(data_dir().parent / "studies")
-    sys.path.insert(0, studies)
-    try:
-        import branch_end
-    finally:
-        sys.path.remove(studies)
+    from tests.helpers import import_study
+
+    branch_end = import_study("branch_end")
     seed = capscale.solve("skalak", 1.0, 0.5, resolution=6)
     calls = []
     solve = capscale.solve

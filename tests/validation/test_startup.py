@@ -1,15 +1,11 @@
 """The committed start-up study (data/startup.parquet, `make startup`,
 studies/startup.py): start-up from the rest sphere on an order-6 mesh against
 the Newton state and its rightmost eigenvalue on the same mesh."""
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from capscale.dataset import DatasetError, load_startup
-
-STUDIES = Path(__file__).resolve().parents[2] / "studies"
+from tests.helpers import import_study
 
 
 @pytest.fixture(scope="module")
@@ -62,11 +58,7 @@ def test_recompute_one_case_of_the_committed_study(study):
     if row.empty:
         pytest.skip("C = 5, Ca = 0.5 is not in the study")
     row = row.iloc[0]
-    sys.path.insert(0, str(STUDIES))
-    try:
-        from startup import run_case
-    finally:
-        sys.path.remove(str(STUDIES))
+    run_case = import_study("startup").run_case
     new, _ = run_case("skalak", 5.0, 0.5, 6, row["t_end"], 2000, row["steady_tol"],
                       row["rtol"], 4, (row["tail_hi"], row["tail_lo"]))
     assert new["resolution"] == row["resolution"]
