@@ -8,7 +8,7 @@ DATA_ABS := $(abspath $(DATA))
 export CAPSCALE_DATA := $(DATA_ABS)
 STAMP   := $(VENV)/.installed
 
-.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-hard edge-curvature convergence-orders convergence-tip reach-table branch-ends branch-end-c05 branch-end-c05-sweep branch-end-c05-fine mesh-options quadrature startup folds stability whole-surface figures book clean
+.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-hard edge-curvature convergence-orders convergence-tip reach-table branch-ends branch-end-c05 branch-end-c05-sweep branch-end-c05-fine slack-onset tip-spectrum mesh-options quadrature startup folds stability whole-surface figures book clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -220,6 +220,32 @@ branch-end-c05-sweep: $(STAMP)
 branch-end-c05-fine: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python studies/branch_end.py $(C05_END) \
 	    --max-step 0.0625 --resolutions auto:12,0.5,30,rim=3,rim_resolve=4,curvature=fit
+
+## slack-onset: C = 0.5 between Ca 8.5 (tip in tension) and 8.75 (tip slack) on the sweep's
+## resolution, in steps of 1/16 and a last one of 1/32 (where the tip goes slack, for
+## tip-spectrum); resumable
+slack-onset: $(STAMP)
+	NUMBA_NUM_THREADS=1 $(BIN)/python studies/branch_end.py --branch skalak_C0.5 --from-Ca 8.5 \
+	    --previous 8 --step 0.0625 --min-step 0.0156 --Ca-max 8.71875 --resume \
+	    --resolutions auto:curvature=fit,refine_start=1 --options fd_spacing=0.001 exact_stiffness=1 \
+	    --save-states $(DATA)/slack_onset_states --parquet $(DATA)/slack_onset.parquet
+
+## tip-spectrum: the rightmost eigenvalues of the kinematic Jacobian where the C = 0.5 tip goes
+## slack, on either side of it and on both resolutions, with tensed controls (C = 1 and 5), in
+## three stages (dense approximation, seed, exact products: studies/tip_spectrum.py);
+## resumable, 10-40 min a state on one core
+C05_RINGS := $(DATA)/branch_end_states/skalak_C0.5/auto_curvature=fit,refine_start=1
+C05_FINER := $(DATA)/branch_end_states/skalak_C0.5/auto_12,0.5,30,rim=3,rim_resolve=4,curvature=fit
+C05_ONSET := $(DATA)/slack_onset_states/skalak_C0.5/auto_curvature=fit,refine_start=1
+TIP_SPECTRUM_STATES := $(DATA)/states/skalak_C0.5/Ca_8.50000.npz $(C05_ONSET)/Ca_8.562500.npz \
+	$(C05_ONSET)/Ca_8.625000.npz $(C05_ONSET)/Ca_8.687500.npz $(C05_ONSET)/Ca_8.718750.npz \
+	$(DATA)/states/skalak_C0.5/Ca_8.75000.npz \
+	$(DATA)/states/skalak_C0.5/Ca_9.00000.npz $(C05_RINGS)/Ca_9.062500.npz $(C05_FINER)/Ca_9.062500.npz \
+	$(C05_RINGS)/Ca_9.515625.npz $(C05_RINGS)/Ca_10.000000.npz $(DATA)/states/skalak_C1/Ca_8.50000.npz \
+	$(DATA)/states/skalak_C5/Ca_9.00000.npz $(DATA)/states/skalak_C1/Ca_10.00000.npz
+tip-spectrum: $(STAMP)
+	NUMBA_NUM_THREADS=1 $(BIN)/python studies/tip_spectrum.py $(TIP_SPECTRUM_STATES) \
+	    --parquet $(DATA)/tip_spectrum.parquet --vtk-dir build/tip_modes
 
 ## mesh-options: which refinement removes the error of the smooth parts (issue 10): the
 ## dataset's policy, order 12, and order 10 with strips graded towards the rim (1 or 2), each

@@ -1,7 +1,8 @@
 """The branch-end runs whose states are kept (data/branch_end_states, from
-``make branch-end-c05``): every state row of data/branch_ends.parquet is a
-saved state's measurement, and the saved states are steady, recomputed here
-with the solver's velocity independently of the driver."""
+``make branch-end-c05``, with data/branch_ends.parquet; data/slack_onset_states,
+from ``make slack-onset``, with data/slack_onset.parquet): every state row of a
+table is a saved state's measurement, and the saved states are steady,
+recomputed here with the solver's velocity independently of the driver."""
 import numpy as np
 import pandas as pd
 import pytest
@@ -10,16 +11,23 @@ import capscale
 from capscale.analysis.measure import measure
 from capscale.dataset import data_dir
 
-STATES = data_dir() / "branch_end_states"
+# each folder of kept states with the table of its runs
+KEPT = {"branch_end_states": "branch_ends.parquet", "slack_onset_states": "slack_onset.parquet"}
 MEASURED = ("Lc", "Sc", "Wc", "area_ratio", "C_xy", "C_xz", "tau_W_y", "tau_W_x")
 
 
 def runs():
-    """(branch, resolution, folder) of every kept run."""
-    if not STATES.is_dir():
-        return []
-    return [(b.name, r.name, r) for b in sorted(STATES.iterdir()) if b.is_dir()
-            for r in sorted(r for r in b.iterdir() if r.is_dir())]
+    """(table file, branch, resolution, folder) of every kept run."""
+    out = []
+    for folder, name in KEPT.items():
+        states = data_dir() / folder
+        if states.is_dir():
+            out += [(name, b.name, r.name, r) for b in sorted(states.iterdir()) if b.is_dir()
+                    for r in sorted(r for r in b.iterdir() if r.is_dir())]
+    return out
+
+
+IDS = [f"{t.split('.')[0]}-{b}-{r}" for t, b, r, _ in runs()]
 
 
 @pytest.fixture(scope="module")
@@ -34,9 +42,9 @@ def rows_of(table, branch, folder_name):
     return t[t.resolution.str.replace(":", "_") == folder_name].sort_values("Ca")
 
 
-@pytest.mark.parametrize("branch,res,folder", runs(), ids=[f"{b}-{r}" for b, r, _ in runs()])
-def test_each_row_is_a_saved_state(table, branch, res, folder):
-    rows = rows_of(table, branch, res)
+@pytest.mark.parametrize("name,branch,res,folder", runs(), ids=IDS)
+def test_each_row_is_a_saved_state(name, branch, res, folder):
+    rows = rows_of(pd.read_parquet(data_dir() / name), branch, res)
     files = sorted(folder.glob("Ca_*.npz"))
     assert len(rows) >= 1 and len(files) >= 1
     saved = {round(capscale.load(f).Ca, 9): f for f in files}
@@ -54,8 +62,8 @@ def test_each_row_is_a_saved_state(table, branch, res, folder):
     assert (np.diff(rows.Lc.to_numpy()) > 0).all()
 
 
-@pytest.mark.parametrize("branch,res,folder", runs(), ids=[f"{b}-{r}" for b, r, _ in runs()])
-def test_last_saved_state_is_at_rest(branch, res, folder):
+@pytest.mark.parametrize("name,branch,res,folder", runs(), ids=IDS)
+def test_last_saved_state_is_at_rest(name, branch, res, folder):
     """The last state of the run, its velocity recomputed on its own mesh and
     quadrature rule: at rest to the solver's tolerance, max|u/Ca + m n| <= 1e-6
     (m the volume multiplier)."""
