@@ -105,8 +105,15 @@ def test_davidson_finds_the_wanted_eigenvalues_of_a_known_spectrum(sigma):
     k = 5
     want = (exact[np.argsort(-exact.real)][:k] if sigma is None
             else exact[np.argsort(np.abs(exact - sigma))][:k])
-    vals, vecs, products, rel = davidson_eigenpairs(lambda v: J @ v, P, k, sigma, tol=1e-9)
+    steps = []
+    vals, vecs, products, rel = davidson_eigenpairs(
+        lambda v: J @ v, P, k, sigma, tol=1e-9,
+        monitor=lambda n, theta, r: steps.append((n, theta.copy(), r.copy())))
     assert rel.max() <= 1e-9
+    # the monitor sees every Rayleigh-Ritz step, the last one being the result
+    assert [n for n, _, _ in steps] == sorted(n for n, _, _ in steps)
+    assert steps[-1][0] == products and np.array_equal(steps[-1][1], vals)
+    assert steps[0][2].max() > 1e-9
     got = sorted(vals, key=lambda z: (round(z.real, 6), z.imag))
     assert got == pytest.approx(sorted(want, key=lambda z: (round(z.real, 6), z.imag)),
                                 abs=1e-7)

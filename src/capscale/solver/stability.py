@@ -240,7 +240,7 @@ class DenseSpectrum:
 
 def davidson_eigenpairs(matvec, P: np.ndarray | DenseSpectrum, k: int, sigma: float | None = None,
                         tol: float = 1e-6, start: int | None = None, max_basis: int = 80,
-                        max_products: int = 2000, V0: np.ndarray | None = None):
+                        max_products: int = 2000, V0: np.ndarray | None = None, monitor=None):
     """The k rightmost eigenpairs of an operator J (``matvec``), or the k
     nearest ``sigma``, by a generalised Davidson iteration preconditioned with
     a dense approximation P of J.
@@ -255,7 +255,9 @@ def davidson_eigenpairs(matvec, P: np.ndarray | DenseSpectrum, k: int, sigma: fl
     |r| <= tol max_j |theta_j| |u| for all k (the scale of the wanted
     spectrum, so that an eigenvalue at 0 converges too).  Returns (values,
     vectors, products, relative residuals |r|/(|theta| |u|)), rightmost (or
-    nearest sigma) first."""
+    nearest sigma) first.  ``monitor``, if given, is called after each
+    Rayleigh-Ritz step with (products so far, Ritz values, relative residuals),
+    to follow a long run."""
     spec = DenseSpectrum.of(P)
     lam, S, lu_S = spec.lam, spec.S, spec.lu_S
     n = S.shape[0]
@@ -298,6 +300,8 @@ def davidson_eigenpairs(matvec, P: np.ndarray | DenseSpectrum, k: int, sigma: fl
         # (a neutral mode, such as the translation along z on the closed
         # surface, or a fold) can never meet a test relative to itself
         done = rnorm <= tol * np.abs(theta).max()
+        if monitor is not None:
+            monitor(products, theta, rel)
         if np.all(done) or products >= max_products:
             return theta, U, products, rel
         if V.shape[1] + 2 * k > max_basis:   # restart on the wanted Ritz vectors
