@@ -111,7 +111,8 @@ def test_the_rate_follows_the_mesh(table):
         four = c[np.isclose(c.Ca, r.Ca) & ~c.file.str.contains(FINER, regex=False)]
         assert len(four) == 1, r.Ca
         q = four.iloc[0]
-        rate_ratio = (r.rightmost_re / -r.tau_W_x) / (q.rightmost_re / -q.tau_W_x)
+        # the same stage on both (P), so that the ratio is the mesh's alone
+        rate_ratio = (max(r.P_re) / -r.tau_W_x) / (max(q.P_re) / -q.tau_W_x)
         spacing_ratio = q.node_spacing / r.node_spacing
         assert rate_ratio == pytest.approx(spacing_ratio, rel=0.15), (rate_ratio, spacing_ratio)
 
