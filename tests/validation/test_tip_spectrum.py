@@ -68,7 +68,8 @@ def test_c05_turns_unstable_once_its_tip_goes_slack(table):
     once: every state whose tip is in tension is stable, every state from the
     first unstable one on is slack and unstable, and the rate grows as the tip
     grows more slack.  (A tip only just slack may still be stable: at C = 0.5,
-    Ca = 8.71875, tau_W_x = -1.4e-4 and the state is stable.)"""
+    Ca = 8.71875, tau_W_x = -1.4e-4 and P finds the state stable.)  The
+    verdicts are the best stage each row has (rightmost_re)."""
     t = c05_four_rings(table)
     tensed = t[t.tau_W_x > 0]
     assert len(tensed) >= 1 and (tensed.rightmost_re < 0).all(), \
