@@ -209,9 +209,11 @@ branch-ends: $(STAMP)
 ## core each: hours. Each state is kept in data/branch_end_states and its row in
 ## data/branch_ends.parquet, so a rerun goes on from the last two saved states (--resume).
 ## `make -j2 branch-end-c05` runs both resolutions at once.
+# the solver options of the C = 0.5 branch past Ca = 8.5 (data/sweep.toml's)
+C05_OPTIONS := --options fd_spacing=0.001 exact_stiffness=1
 C05_END := --branch skalak_C0.5 --from-Ca 9 --previous 8.75 --step 0.03125 --grow 2 \
 	--min-step 0.0078 \
-	--Ca-max 10 --options fd_spacing=0.001 exact_stiffness=1 --resume \
+	--Ca-max 10 $(C05_OPTIONS) --resume \
 	--save-states $(DATA)/branch_end_states --parquet $(DATA)/branch_ends.parquet
 branch-end-c05: branch-end-c05-sweep branch-end-c05-fine
 branch-end-c05-sweep: $(STAMP)
@@ -227,7 +229,7 @@ branch-end-c05-fine: $(STAMP)
 slack-onset: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python studies/branch_end.py --branch skalak_C0.5 --from-Ca 8.5 \
 	    --previous 8 --step 0.0625 --min-step 0.0156 --Ca-max 8.71875 --resume \
-	    --resolutions auto:curvature=fit,refine_start=1 --options fd_spacing=0.001 exact_stiffness=1 \
+	    --resolutions auto:curvature=fit,refine_start=1 $(C05_OPTIONS) \
 	    --save-states $(DATA)/slack_onset_states --parquet $(DATA)/slack_onset.parquet
 
 ## tip-spectrum: the rightmost eigenvalues of the kinematic Jacobian where the C = 0.5 tip goes

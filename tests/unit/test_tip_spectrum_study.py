@@ -2,6 +2,7 @@
 (order 10, 331 nodes), whose top is compressed (tau_W^y ~ -5 Ca), so that its
 rightmost mode grows and sits at the top point (book/limits.md, Stability)."""
 import numpy as np
+import pandas as pd
 import pytest
 
 import capscale
@@ -46,7 +47,6 @@ def test_a_row_carries_its_stages_and_provenance(stages, tmp_path):
     partial = study.row_of("x.npz", "h", st, m, s["P"], "P", settings)
     assert "seed_re" not in partial and partial["rightmost_re"] == pytest.approx(
         np.max(s["P"]["P"].real))
-    import pandas as pd
     t = pd.DataFrame([row])
     assert study.done(t, "x.npz", "h", settings, "exact")
     assert not study.done(t, "x.npz", "other", settings, "P")
