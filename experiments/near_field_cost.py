@@ -40,7 +40,8 @@ def apply_with_orders(mesh, x, f, plan, radial=None, angular=None):
     F = np.ascontiguousarray(np.concatenate([xe, t1, t2, fe], axis=-1))
     FT = np.ascontiguousarray(F.transpose(0, 2, 1, 3))
     near_field_apply(x, F, FT, mesh.xi, mesh.bw, plan.rows, plan.offsets, mesh.images,
-                     gr, wr, ga, wa, Xq, Wq, fq, u, float(plan.rule.aniso))
+                     gr, wr, ga, wa, Xq, Wq, fq, u, float(plan.rule.aniso),
+                     *stokes._subdivided_rule(plan))
     return u
 
 

@@ -186,7 +186,11 @@ def test_rim_strips_are_the_fewest_that_resolve_the_rim_curvature():
                                            "projection": "active-set"}
     plain = TipPolicy(**PLAIN)
     assert plain.quadrature(2) == {"q": 25} and plain.quadrature(1) is None
-    for bad in ("aniso_layered=0.5", "near_layered=3", "projection=gauss"):
+    # the subdivided near rule: only where the polar order is raised (two or more rings)
+    sub = TipPolicy.parse("auto:10,subdivide_layered=1.5")
+    assert sub.quadrature(2)["subdivide"] == 1.5 and "subdivide" not in (sub.quadrature(1) or {})
+    for bad in ("aniso_layered=0.5", "near_layered=3", "projection=gauss",
+                "subdivide_layered=0.5"):
         with pytest.raises(ValueError, match="tip policy"):
             TipPolicy.parse("auto:10," + bad)
     assert p.admits(p.resolution(1, 2)) and not p.admits(Resolution.parse(

@@ -52,10 +52,16 @@ class TipPolicy:
     data/mesh_options.parquet).
 
     ``aniso_layered`` and ``near_layered`` (0: the rule's own) set the polar
-    rule's anisotropic pieces and the near band on two or more rings, and
+    rule's anisotropic pieces and the near band on two or more rings,
+    ``subdivide_layered`` (0: off) the subdivided Gauss rule of the near-polar
+    pairs there (the rule's ``subdivide``, solver/subdivided.py), and
     ``projection`` the closest-point routine of every mesh's plan
-    (solver/quadrature.py).  Their defaults are the numerics of the dataset;
-    measured on the long ends (studies/quadrature_study.py): with
+    (solver/quadrature.py).  Measured (experiments/near_field_subdivided.py,
+    README): with ``subdivide_layered=1.5`` the near-polar pairs of a
+    four-ring mesh cost 0.4-0.6 of the polar rule's time at the same accuracy,
+    whereas on a mesh without rings, where the polar order is the mesh's own,
+    the subdivided rule costs twice the polar rule's.  Their defaults are the
+    numerics of the dataset; measured on the long ends (studies/quadrature_study.py): with
     ``aniso_layered=2``, ``near_layered=1`` and the active-set projection the
     largest nodal single-layer error at C = 1, Ca = 6 falls from 6.5e-4 to
     about 1e-5 G a.  The defaults of the five fields that differ between
@@ -95,6 +101,7 @@ class TipPolicy:
     aniso_layered: float = policy_default("aniso_layered", 0.0)
     near_layered: float = policy_default("near_layered", 0.0)
     projection: str = policy_default("projection", "gauss-newton")
+    subdivide_layered: float = policy_default("subdivide_layered", 0.0)
     refine_start: int = 0
     curvature: str = "node"
 
@@ -117,6 +124,10 @@ class TipPolicy:
                                                     or 0.2 <= self.near_layered <= 2.0)):
             raise ValueError(f"tip policy near_layered must be 0 (the rule's own) or in "
                              f"[0.2, 2] element diameters, got {self.near_layered!r}")
+        e = self.subdivide_layered
+        if not (np.isfinite(e) and (e == 0.0 or 1.0 <= e <= 4.0)):
+            raise ValueError(f"tip policy subdivide_layered must be 0 (off) or in [1, 4], "
+                             f"got {e!r}")
         if self.projection not in PROJECTIONS:
             raise ValueError(f"tip policy projection must be one of {PROJECTIONS}, got "
                              f"{self.projection!r}")
@@ -180,6 +191,8 @@ class TipPolicy:
                 rule["aniso"] = float(self.aniso_layered)
         if (layers >= 2 or strips >= 2) and self.near_layered:
             rule["near"] = float(self.near_layered)
+        if (layers >= 2 or strips >= 2) and self.subdivide_layered:
+            rule["subdivide"] = float(self.subdivide_layered)
         if self.projection != PROJECTIONS[0]:
             rule["projection"] = self.projection
         rule.update(user or {})
@@ -199,6 +212,7 @@ class TipPolicy:
                     rim_ratio=self.rim_ratio, rim_resolve=self.rim_resolve, q_rim=self.q_rim,
                     aniso_rim=self.aniso_rim, aniso_layered=self.aniso_layered,
                     near_layered=self.near_layered, projection=self.projection,
+                    subdivide_layered=self.subdivide_layered,
                     refine_start=self.refine_start, curvature=self.curvature)
 
     def tip_curvature(self, mesh: OctantMesh, x: np.ndarray) -> float:

@@ -19,39 +19,8 @@ from .quadrature import (COL_DIST, COL_ELEMENT, COL_ETA, COL_IMAGE, COL_TARGET, 
                          COL_XI, N_COLS, TIER_POLAR, TIER_SINGULAR, TIER_UPSAMPLED)
 from .projection import _interp_fields, closest_point, project_to_element
 from .spectral import lagrange_weights
-
-
-@njit(cache=True, inline="always")
-def _stokeslet_add(r0, r1, r2, w, out):
-    """out[3x3] += w * S(r) (matrix assembly).  The applied form is
-    :func:`_stokeslet_dot`; the polar ray loop (:func:`_ray_block`) forms the
-    six components itself, in an order of operations that is part of the
-    assembled operator (unifying it would change A in the last bit)."""
-    r2s = r0 * r0 + r1 * r1 + r2 * r2
-    ir = 1.0 / np.sqrt(r2s)
-    ir3 = ir * ir * ir * w
-    wi = w * ir
-    out[0, 0] += wi + r0 * r0 * ir3
-    out[1, 1] += wi + r1 * r1 * ir3
-    out[2, 2] += wi + r2 * r2 * ir3
-    a = r0 * r1 * ir3
-    b = r0 * r2 * ir3
-    c = r1 * r2 * ir3
-    out[0, 1] += a
-    out[1, 0] += a
-    out[0, 2] += b
-    out[2, 0] += b
-    out[1, 2] += c
-    out[2, 1] += c
-
-
-@njit(cache=True, inline="always")
-def _stokeslet_dot(r0, r1, r2, w, f0, f1, f2):
-    """w * S(r) . f, the three components."""
-    ir = 1.0 / np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
-    wi = w * ir
-    rf = (r0 * f0 + r1 * f1 + r2 * f2) * wi * ir * ir
-    return wi * f0 + r0 * rf, wi * f1 + r1 * rf, wi * f2 + r2 * rf
+from .stokeslet import _stokeslet_add, _stokeslet_dot
+from .subdivided import MAX_PIECES, subdivided_element_apply, subdivided_element_integral
 
 
 @njit(cache=True)
@@ -598,9 +567,11 @@ def upsampled_element_integral(Xq, Wq, Lq, p, M):
 
 @njit(cache=True, parallel=True)
 def near_field_matrix(x, F, FT, conn, xn, bw, rows, offsets, images,
-                      gr, wr, ga, wa, Xq, Wq, Lq, A, aniso=0.0):
+                      gr, wr, ga, wa, Xq, Wq, Lq, A, aniso, sub, gs, ws):
     """A[t, a, j, b] += special quadrature of the listed pairs: polar rule for
-    tiers 0 and 1, pre-interpolated upsampled Gauss rule for tier 2.
+    tiers 0 and 1, pre-interpolated upsampled Gauss rule for tier 2; with
+    ``sub`` > 0 tier 1 takes the subdivided rule of subdivided.py instead
+    (eta = sub, Gauss nodes gs, weights ws).
     F (E, n, n, 9): element fields (x, t_xi, t_eta); FT the same with the two
     node indices swapped."""
     nt = x.shape[0]
@@ -610,6 +581,7 @@ def near_field_matrix(x, F, FT, conn, xn, bw, rows, offsets, images,
         MT = np.empty((n, n, 9))
         M4 = np.empty((n, n, 3, 3))
         p = np.empty(3)
+        pieces = np.empty((MAX_PIECES, 4))
         for r in range(offsets[t], offsets[t + 1]):
             img = int(rows[r, COL_IMAGE])
             e = int(rows[r, COL_ELEMENT])
@@ -628,9 +600,12 @@ def near_field_matrix(x, F, FT, conn, xn, bw, rows, offsets, images,
             else:
                 M[:] = 0.0
                 MT[:] = 0.0
-                polar_element_integral(F[e], FT[e], xn, bw, rows[r, COL_XI],
-                                       rows[r, COL_ETA], rows[r, COL_DIST], p, gr, wr, ga, wa,
-                                       M, MT, aniso)
+                if sub > 0.0 and rows[r, COL_TIER] == TIER_POLAR:
+                    subdivided_element_integral(F[e], xn, bw, p, sub, gs, ws, M, pieces)
+                else:
+                    polar_element_integral(F[e], FT[e], xn, bw, rows[r, COL_XI],
+                                           rows[r, COL_ETA], rows[r, COL_DIST], p, gr, wr,
+                                           ga, wa, M, MT, aniso)
                 for k in range(n):
                     for l in range(n):
                         j = conn[e, k, l]
@@ -676,15 +651,17 @@ def far_field_apply(x, xe, Je, fe, wq, excl, images, u):
 
 @njit(cache=True, parallel=True)
 def near_field_apply(x, F, FT, xn, bw, rows, offsets, images, gr, wr, ga, wa, Xq, Wq, fq, u,
-                     aniso=0.0):
+                     aniso, sub, gs, ws):
     """u[t] += special quadrature of the listed pairs applied to the traction:
     polar rule (tiers 0, 1) with F (E, n, n, 12) = (x, t_xi, t_eta, f), or
-    the upsampled Gauss rule (tier 2) with the traction fq sampled on it."""
+    the upsampled Gauss rule (tier 2) with the traction fq sampled on it;
+    ``sub``, ``gs``, ``ws`` as in :func:`near_field_matrix`."""
     nt = x.shape[0]
     q = Xq.shape[1]
     for t in prange(nt):
         p = np.empty(3)
         acc = np.empty(3)
+        pieces = np.empty((MAX_PIECES, 4))
         for r in range(offsets[t], offsets[t + 1]):
             img = int(rows[r, COL_IMAGE])
             e = int(rows[r, COL_ELEMENT])
@@ -701,6 +678,8 @@ def near_field_apply(x, F, FT, xn, bw, rows, offsets, images, gr, wr, ga, wa, Xq
                         acc[0] += d0
                         acc[1] += d1
                         acc[2] += d2
+            elif sub > 0.0 and rows[r, COL_TIER] == TIER_POLAR:
+                subdivided_element_apply(F[e], xn, bw, p, sub, gs, ws, acc, pieces)
             else:
                 polar_element_apply(F[e], FT[e], xn, bw, rows[r, COL_XI], rows[r, COL_ETA],
                                     rows[r, COL_DIST], p, gr, wr, ga, wa, acc, aniso)

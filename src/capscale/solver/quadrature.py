@@ -14,7 +14,10 @@ Every (target node, image octant, element) pair of the single-layer integral
 
 The polar rule's angular pieces follow the parametric ray length; with
 ``aniso`` > 1 they also follow the apex metric, so that stretched elements get
-angular nodes where the integrand peaks (off by default).
+angular nodes where the integrand peaks (off by default).  With ``subdivide``
+= eta > 0 tier 1 takes instead a Gauss rule of ``q_sub`` points per direction
+(default 8) on pieces of the element cut until each lies eta of its diameter
+from the target (solver/subdivided.py; off by default).
 
 The distance d, and the apex of the polar rule, come from a closest-point
 projection onto the element (solver/projection.py): ``projection`` chooses
@@ -51,7 +54,8 @@ class QuadratureRule:
 
     ``q`` (polar rule, points per direction) defaults to order + 5 of the
     mesh (``n + 4`` with n = order + 1 nodes), ``q_up`` (upsampled Gauss
-    rule) to 2n.  ``projection``: see the module docstring.
+    rule) to 2n.  ``projection``, ``subdivide`` and ``q_sub``: see the
+    module docstring.
     """
 
     near: float = 0.6
@@ -60,6 +64,8 @@ class QuadratureRule:
     q_up: int | None = None
     aniso: float = 0.0
     projection: str = "gauss-newton"
+    subdivide: float = 0.0
+    q_sub: int | None = None
 
     def __post_init__(self):
         for k in ("near", "polar"):
@@ -75,6 +81,14 @@ class QuadratureRule:
         a = self.aniso
         if not (isinstance(a, (int, float)) and (a == 0.0 or 1.0 < float(a) <= 10.0)):
             raise ValueError(f"quadrature aniso must be 0 (off) or in (1, 10], got {a!r}")
+        e = self.subdivide
+        if not (isinstance(e, (int, float)) and (e == 0.0 or 1.0 <= float(e) <= 4.0)):
+            raise ValueError(f"quadrature subdivide must be 0 (the polar rule) or in [1, 4] "
+                             f"piece diameters, got {e!r}")
+        if self.q_sub is not None and not (isinstance(self.q_sub, (int, np.integer))
+                                           and 2 <= int(self.q_sub) <= 30):
+            raise ValueError(f"quadrature q_sub must be an integer in [2, 30], got "
+                             f"{self.q_sub!r}")
         if self.projection not in PROJECTIONS:
             raise ValueError(f"quadrature projection must be one of {PROJECTIONS}, got "
                              f"{self.projection!r}")
@@ -103,6 +117,9 @@ class QuadratureRule:
 
     def upsampled_order(self, n: int) -> int:
         return int(self.q_up or 2 * n)
+
+    def subdivided_order(self) -> int:
+        return int(self.q_sub or 8)
 
 
 DEFAULT_RULE = QuadratureRule()

@@ -18,6 +18,7 @@ from .arclength import continue_to
 from .continuation import march
 from .geometry import Resolution
 from .interpolation import resample
+from .laws import get_law
 from .newton import SolveResult, SolverOptions
 from .numerics import NUMERICS
 from .problem import V0, Problem, steady_residual, velocity
@@ -122,8 +123,15 @@ def _from_sphere(prob, opt, verbose, progress) -> SolveResult:
     """From the rest sphere: directly for tiny Ca, else by the homotopy
     through a pre-tensed membrane (Ca = 0 -> Ca, then release the pre-stretch),
     which avoids the compressed (wrinkling-prone) low-Ca states.  The homotopy
-    keeps the full step halving (down to 1/64)."""
+    keeps the full step halving (down to 1/64).  A membrane without
+    small-strain area modulus (Skalak C = -0.5) fails at once: see
+    :func:`no_branch_from_sphere`."""
     x0 = prob.mesh.X.copy()
+    why = no_branch_from_sphere(prob)
+    if why:
+        u = prob.velocity(x0) / prob.Ca
+        return SolveResult(x0, 0.0, False, why, float(abs(u).max()),
+                           abs(area_volume(prob.mesh, x0)[1] - V0) / V0)
     if prob.Ca <= opt.direct_ca or opt.prestretch <= 1.0:
         return march(lambda c: prob.with_(Ca=c), x0, 0.0, prob.Ca, 0.02, opt.ca_step, opt,
                      verbose, progress=progress, min_step_fraction=opt.min_step_fraction)
@@ -136,6 +144,22 @@ def _from_sphere(prob, opt, verbose, progress) -> SolveResult:
     release = march(lambda a: prob.with_(prestretch=a), climb.x, opt.prestretch, 1.0, d, d,
                     opt, verbose, label="prestretch", progress=progress)
     return release.after(climb)
+
+
+def no_branch_from_sphere(prob) -> str | None:
+    """Why no branch of steady states leaves the sphere for this membrane, or
+    None.  With Ga/Gs = 1 + 2C = 0 (Skalak C = -0.5) the first-order slope
+    dD/dCa = (5/4)(3 + Gs/Ga) is unbounded, and an isotropic stretch lambda
+    is under compression at once, tau/Gs = (lambda^2 - 1)[1 + C lambda^2
+    (lambda^2 + 1)] < 0 for lambda > 1 (eq. 2.4): the continuation from the
+    sphere stalls at Ca = 0 (measured before this check: 197 s, Ca = 0.002)."""
+    law = get_law(prob.law)
+    if law.has_hardness and law.area_modulus(prob.C) <= 0.0:
+        return (f"no steady state from the sphere: {law.label} C = {prob.C:g} has no "
+                "small-strain area-dilatation modulus (Ga/Gs = 1 + 2C = 0), so the "
+                "first-order deformation dD/dCa = (5/4)(3 + Gs/Ga) is unbounded and an "
+                "area dilation puts the membrane under compression at once")
+    return None
 
 
 def _from_neighbour(prob, initial, previous, res, opt, verbose, progress,

@@ -70,6 +70,13 @@ def _upsampled_rule(mesh: OctantMesh, xe, plan: SingleLayerPlan):
     return np.ascontiguousarray(Lq), np.ascontiguousarray(Xq), np.ascontiguousarray(Wq)
 
 
+def _subdivided_rule(plan: SingleLayerPlan):
+    """(eta, Gauss nodes, weights) of the plan's subdivided rule for the
+    near-polar pairs (eta = 0: the polar rule; subdivided.py)."""
+    g, w = gauss(plan.rule.subdivided_order())
+    return float(plan.rule.subdivide), np.asarray(g), np.asarray(w)
+
+
 def single_layer_matrix(mesh: OctantMesh, x: np.ndarray,
                         plan: SingleLayerPlan | None = None,
                         images: np.ndarray | None = None) -> np.ndarray:
@@ -89,7 +96,8 @@ def single_layer_matrix(mesh: OctantMesh, x: np.ndarray,
     F = np.ascontiguousarray(np.concatenate([xe, t1, t2], axis=-1))   # (E, n, n, 9)
     FT = np.ascontiguousarray(F.transpose(0, 2, 1, 3))
     near_field_matrix(x, F, FT, mesh.conn, mesh.xi, mesh.bw, plan.rows, plan.offsets,
-                      images, gr, wr, gr, wr, Xq, Wq, Lq, A, float(plan.rule.aniso))
+                      images, gr, wr, gr, wr, Xq, Wq, Lq, A, float(plan.rule.aniso),
+                      *_subdivided_rule(plan))
     return A.reshape(3 * nn, 3 * nn)
 
 
@@ -115,5 +123,6 @@ def single_layer_apply(mesh: OctantMesh, x: np.ndarray, f: np.ndarray,
     F = np.ascontiguousarray(np.concatenate([xe, t1, t2, fe], axis=-1))   # (E, n, n, 12)
     FT = np.ascontiguousarray(F.transpose(0, 2, 1, 3))
     near_field_apply(x, F, FT, mesh.xi, mesh.bw, plan.rows, plan.offsets, images,
-                     gr, wr, gr, wr, Xq, Wq, fq, u, float(plan.rule.aniso))
+                     gr, wr, gr, wr, Xq, Wq, fq, u, float(plan.rule.aniso),
+                     *_subdivided_rule(plan))
     return u
