@@ -8,7 +8,7 @@ DATA_ABS := $(abspath $(DATA))
 export CAPSCALE_DATA := $(DATA_ABS)
 STAMP   := $(VENV)/.installed
 
-.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-hard edge-curvature convergence-orders convergence-tip reach-table branch-ends branch-end-c05 branch-end-c05-sweep branch-end-c05-fine slack-onset tip-spectrum mesh-options quadrature startup folds stability whole-surface figures book clean
+.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-hard edge-curvature convergence-orders convergence-tip reach-table branch-ends branch-end-c05 branch-end-c05-sweep branch-end-c05-fine slack-onset slack-onset-fine tip-spectrum mesh-options quadrature startup folds stability whole-surface figures book clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -232,6 +232,17 @@ slack-onset: $(STAMP)
 	    --resolutions auto:curvature=fit,refine_start=1 $(C05_OPTIONS) \
 	    --save-states $(DATA)/slack_onset_states --parquet $(DATA)/slack_onset.parquet
 
+## slack-onset-fine: the same on the convergence study's finer discretisation (order 12, tip
+## elements half as large, polar order 30, rim strips), to Ca = 8.75: the two-resolution test of
+## where the tip goes slack (tests/validation/test_branch_end_states.py); 10-26 min a step
+## on one core beside two other solves, resumable
+C05_FINE_RES := auto:12,0.5,30,rim=3,rim_resolve=4,curvature=fit
+slack-onset-fine: $(STAMP)
+	NUMBA_NUM_THREADS=1 $(BIN)/python studies/branch_end.py --branch skalak_C0.5 --from-Ca 8.5 \
+	    --previous 8 --step 0.0625 --min-step 0.0156 --Ca-max 8.75 --resume \
+	    --resolutions $(C05_FINE_RES) $(C05_OPTIONS) \
+	    --save-states $(DATA)/slack_onset_states --parquet $(DATA)/slack_onset.parquet
+
 ## tip-spectrum: the rightmost eigenvalues of the kinematic Jacobian where the C = 0.5 tip goes
 ## slack, on either side of it and on both resolutions, with tensed controls (C = 1 and 5), in
 ## three stages (dense approximation, seed, exact products: studies/tip_spectrum.py);
@@ -239,9 +250,11 @@ slack-onset: $(STAMP)
 C05_RINGS := $(DATA)/branch_end_states/skalak_C0.5/auto_curvature=fit,refine_start=1
 C05_FINER := $(DATA)/branch_end_states/skalak_C0.5/auto_12,0.5,30,rim=3,rim_resolve=4,curvature=fit
 C05_ONSET := $(DATA)/slack_onset_states/skalak_C0.5/auto_curvature=fit,refine_start=1
+C05_ONSET_FINE := $(DATA)/slack_onset_states/skalak_C0.5/auto_12,0.5,30,rim=3,rim_resolve=4,curvature=fit
 TIP_SPECTRUM_STATES := $(DATA)/states/skalak_C0.5/Ca_8.50000.npz $(C05_ONSET)/Ca_8.562500.npz \
 	$(C05_ONSET)/Ca_8.625000.npz $(C05_ONSET)/Ca_8.687500.npz $(C05_ONSET)/Ca_8.718750.npz \
 	$(DATA)/states/skalak_C0.5/Ca_8.75000.npz \
+	$(C05_ONSET_FINE)/Ca_8.687500.npz $(C05_ONSET_FINE)/Ca_8.718750.npz \
 	$(DATA)/states/skalak_C0.5/Ca_9.00000.npz $(C05_RINGS)/Ca_9.062500.npz $(C05_FINER)/Ca_9.062500.npz \
 	$(C05_RINGS)/Ca_9.515625.npz $(C05_RINGS)/Ca_10.000000.npz $(DATA)/states/skalak_C1/Ca_8.50000.npz \
 	$(DATA)/states/skalak_C5/Ca_9.00000.npz $(DATA)/states/skalak_C1/Ca_10.00000.npz

@@ -113,3 +113,37 @@ def test_a_resumed_run_takes_its_saved_seed_without_solving_it_again(monkeypatch
         d = branch_end.run("skalak", 1.0, st, 6, 0.05, 0.01, 0.55, 5, quiet, seed_solved=True)
         assert calls[0] == pytest.approx(first)
         assert d[d.kind == "state"].Ca.max() == pytest.approx(0.55)
+
+
+def slack_onset(rows):
+    """The Ca where tau_W^x of a run crosses zero: linear between the last
+    tensed state and the first slack one."""
+    r = rows.sort_values("Ca")
+    slack = np.flatnonzero(r.tau_W_x.to_numpy() < 0)
+    assert len(slack) and slack[0] > 0, "the run does not cross tau_W^x = 0"
+    (c0, c1), (t0, t1) = (r.Ca.to_numpy()[slack[0] - 1:slack[0] + 1],
+                          r.tau_W_x.to_numpy()[slack[0] - 1:slack[0] + 1])
+    return c0 + (c1 - c0) * t0 / (t0 - t1)
+
+
+def test_the_c05_tip_goes_slack_at_the_same_ca_on_two_resolutions():
+    """Issue 10's criterion for where a branch changes its nature: C = 0.5 on the
+    sweep's four rings and on the convergence study's finer discretisation
+    (order 12, tip elements half as large, polar order 30, rim strips), each from
+    Ca = 8.5 by continuation (make slack-onset, slack-onset-fine).  The tip tension
+    tau_W^x crosses zero at the same Ca to 1 % (measured 8.71739 and 8.71695), and
+    at each Ca both runs have it within 1e-4 (measured 5e-6 ... 4.5e-5), two
+    orders below its own change over the runs (0.021 -> -0.0002)."""
+    t = pd.read_parquet(data_dir() / "slack_onset.parquet")
+    t = t[(t.branch == "skalak_C0.5") & (t.kind == "state")]
+    runs_ = {res: g for res, g in t.groupby("resolution")}
+    assert len(runs_) >= 2, sorted(runs_)
+    onsets = {res: slack_onset(g) for res, g in runs_.items()}
+    print(onsets)
+    lo, hi = min(onsets.values()), max(onsets.values())
+    assert hi / lo - 1 <= 0.01
+    (a, ra), (b, rb) = list(runs_.items())[:2]
+    both = ra.merge(rb, on="Ca", suffixes=("_a", "_b"))
+    assert len(both) >= 3
+    assert (abs(both.tau_W_x_a - both.tau_W_x_b) <= 1e-4).all(), both[["Ca", "tau_W_x_a",
+                                                                      "tau_W_x_b"]]

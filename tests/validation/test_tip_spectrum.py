@@ -104,8 +104,11 @@ def test_the_rate_follows_the_mesh(table):
     """sigma = |tau| k / (4 mu) with k the mesh's shortest wave, k ~ 1/h: at one
     Ca on two resolutions, sigma / |tau_W_x| scales like 1/h (h the smallest node
     spacing), to 15 % (the tension is not uniform over the mode; a rate set by
-    the continuum would give a ratio of 1)."""
-    c = table[(table.branch == "skalak_C0.5") & (table.tau_W_x < 0)]
+    the continuum would give a ratio of 1).  Only where the tip is well slack
+    (tau_W_x < -0.01, from Ca = 9 on: wavelengths of 4.6-5.9 node spacings); at
+    the onset the mode is longer (22 spacings at 8.75), and the finer run's
+    8.71875 state, barely slack, is stable by P as on four rings."""
+    c = table[(table.branch == "skalak_C0.5") & (table.tau_W_x < -0.01)]
     finer = c[c.file.str.contains(FINER, regex=False)]
     assert len(finer) >= 1
     for r in finer.itertuples():
