@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .projection import _interp_fields
 from .spectral import lagrange_weights
 from .stokeslet import _stokeslet_add, _stokeslet_dot
 
@@ -47,15 +48,7 @@ def subdivide(F, xn, bw, p, eta, pieces):
         a, b, lo, hi = stack[top, 0], stack[top, 1], stack[top, 2], stack[top, 3]
         sm = 0.5 * (a + b)
         tm = 0.5 * (lo + hi)
-        lagrange_weights(xn, bw, sm, lx)
-        lagrange_weights(xn, bw, tm, ly)
-        for f in range(9):
-            c[f] = 0.0
-        for k in range(n):
-            for l in range(n):
-                w = lx[k] * ly[l]
-                for f in range(9):
-                    c[f] += w * F[k, l, f]
+        _interp_fields(F, xn, bw, sm, tm, lx, ly, c)
         hs = 0.5 * (b - a) * np.sqrt(c[3] * c[3] + c[4] * c[4] + c[5] * c[5])
         ht = 0.5 * (hi - lo) * np.sqrt(c[6] * c[6] + c[7] * c[7] + c[8] * c[8])
         diam = 2.0 * np.sqrt(hs * hs + ht * ht)
@@ -78,11 +71,23 @@ def subdivide(F, xn, bw, p, eta, pieces):
 
 
 @njit(cache=True, inline="always")
-def _piece_weights(xn, bw, gx, a, b, lo, hi, Lx, Ly):
-    """Lagrange weights at the piece's Gauss abscissae in xi (Lx) and eta (Ly)."""
+def _piece_work(g, n, nf):
+    """Work arrays of one element's pieces: Lx, Ly (g, n), stage 1 G (g, n, nf)
+    and the fields at a point v (nf)."""
+    return np.empty((g, n)), np.empty((g, n)), np.empty((g, n, nf)), np.empty(nf)
+
+
+@njit(cache=True, inline="always")
+def _piece(F, xn, bw, gx, pieces, r, Lx, Ly, G):
+    """Set up accepted piece r: the Lagrange weights at its Gauss abscissae in
+    xi (Lx) and eta (Ly), the first interpolation stage G; returns the
+    parametric Jacobian of its Gauss rule."""
+    a, b, lo, hi = pieces[r, 0], pieces[r, 1], pieces[r, 2], pieces[r, 3]
     for i in range(gx.shape[0]):
         lagrange_weights(xn, bw, 0.5 * (a + b) + 0.5 * (b - a) * gx[i], Lx[i])
         lagrange_weights(xn, bw, 0.5 * (lo + hi) + 0.5 * (hi - lo) * gx[i], Ly[i])
+    _stage_xi(F, Lx, G)
+    return 0.25 * (b - a) * (hi - lo)
 
 
 @njit(cache=True, inline="always")
@@ -123,18 +128,11 @@ def subdivided_element_apply(F, xn, bw, p, eta, gx, gw, acc, pieces):
     """acc[3] += integral over one element of S(p - x) f dA by the subdivided
     rule; F (n, n, 12) = (x, t_xi, t_eta, f) at the nodes, ``pieces`` a work
     array (MAX_PIECES, 4).  Returns the number of quadrature points."""
-    n = xn.shape[0]
     g = gx.shape[0]
     m = subdivide(F, xn, bw, p, eta, pieces)
-    Lx = np.empty((g, n))
-    Ly = np.empty((g, n))
-    G = np.empty((g, n, 12))
-    v = np.empty(12)
+    Lx, Ly, G, v = _piece_work(g, xn.shape[0], F.shape[2])
     for r in range(m):
-        a, b, lo, hi = pieces[r, 0], pieces[r, 1], pieces[r, 2], pieces[r, 3]
-        _piece_weights(xn, bw, gx, a, b, lo, hi, Lx, Ly)
-        _stage_xi(F, Lx, G)
-        jac = 0.25 * (b - a) * (hi - lo)
+        jac = _piece(F, xn, bw, gx, pieces, r, Lx, Ly, G)
         for i in range(g):
             for j in range(g):
                 dA = _point(G, Ly, i, j, v) * gw[i] * gw[j] * jac
@@ -152,20 +150,14 @@ def subdivided_element_integral(F, xn, bw, p, eta, gx, gw, M, pieces):
     l_l(eta) dA by the subdivided rule; F (n, n, 9) = (x, t_xi, t_eta).  The
     basis is spread in two stages, as the geometry is interpolated.  Returns
     the number of quadrature points."""
-    n = xn.shape[0]
     g = gx.shape[0]
     m = subdivide(F, xn, bw, p, eta, pieces)
-    Lx = np.empty((g, n))
-    Ly = np.empty((g, n))
-    G = np.empty((g, n, 9))
-    v = np.empty(9)
+    Lx, Ly, G, v = _piece_work(g, xn.shape[0], F.shape[2])
     blk = np.empty((3, 3))
+    n = xn.shape[0]
     H = np.empty((n, 9))
     for r in range(m):
-        a, b, lo, hi = pieces[r, 0], pieces[r, 1], pieces[r, 2], pieces[r, 3]
-        _piece_weights(xn, bw, gx, a, b, lo, hi, Lx, Ly)
-        _stage_xi(F, Lx, G)
-        jac = 0.25 * (b - a) * (hi - lo)
+        jac = _piece(F, xn, bw, gx, pieces, r, Lx, Ly, G)
         for i in range(g):
             H[:] = 0.0
             for j in range(g):
