@@ -581,7 +581,7 @@ def near_field_matrix(x, F, FT, conn, xn, bw, rows, offsets, images,
         MT = np.empty((n, n, 9))
         M4 = np.empty((n, n, 3, 3))
         p = np.empty(3)
-        pieces = np.empty((MAX_PIECES, 4))
+        pieces = np.empty((MAX_PIECES if sub > 0.0 else 1, 4))   # the subdivided rule's work
         for r in range(offsets[t], offsets[t + 1]):
             img = int(rows[r, COL_IMAGE])
             e = int(rows[r, COL_ELEMENT])
@@ -661,7 +661,7 @@ def near_field_apply(x, F, FT, xn, bw, rows, offsets, images, gr, wr, ga, wa, Xq
     for t in prange(nt):
         p = np.empty(3)
         acc = np.empty(3)
-        pieces = np.empty((MAX_PIECES, 4))
+        pieces = np.empty((MAX_PIECES if sub > 0.0 else 1, 4))   # the subdivided rule's work
         for r in range(offsets[t], offsets[t + 1]):
             img = int(rows[r, COL_IMAGE])
             e = int(rows[r, COL_ELEMENT])
