@@ -109,7 +109,6 @@ def test_zero_ca_is_the_sphere():
     assert st.converged and np.allclose(np.abs(st.x).max(axis=0), 1.0)
 
 
-
 def test_no_branch_leaves_the_sphere_without_an_area_modulus():
     """Skalak C = -0.5 (Ga = Gs(1 + 2C) = 0): the sphere's first-order response
     is unbounded and an isotropic stretch is compressive at once, so the solve
@@ -122,6 +121,7 @@ def test_no_branch_leaves_the_sphere_without_an_area_modulus():
     assert st.residual == pytest.approx(1.0, rel=1e-6)    # the sphere: u = u_inf
     lam = 1.01
     assert skalak_tensions(lam, lam, -0.5)[0] < 0 < skalak_tensions(lam, lam, -0.45)[0]
+
 
 def test_quadrature_override_is_used_and_recorded(state_c1, tmp_path):
     """A finer single-layer rule moves the steady state by no more than the
