@@ -13,8 +13,8 @@ fixed mesh (14,1,8) and on the tip-layer policy ('auto', the default since
 * flat: C = 0.1, Ca 1.5 -> 1.625 from the Ca = 1.5 state alone (a lamellar
   capsule with a sharp rim: the case the rim strips are for).
 
-``--quadrature subdivide=1.5`` sets single-layer rule fields for every solve
-(the near-polar pairs by the subdivided rule, solver/subdivided.py).
+``--resolutions auto:subdivide_layered=1.5`` takes the subdivided rule for the
+near-polar pairs on two or more rings (solver/subdivided.py).
 ``--options slow_newton=0.5 precond_extension=0`` passes solver options to
 every timed solve (the candidate default of numerics 0.3 is
 ``--resolutions auto:10,rim=2,rim_resolve=8,aniso_layered=2,near_layered=1,projection=newton``
@@ -32,7 +32,6 @@ import time
 import capscale
 from capscale.dataset import data_dir
 from capscale.solver.newton import SolverOptions
-from capscale.solver.quadrature import QuadratureRule
 from capscale.solver.steady import Problem
 from capscale.solver.stokes import plan_single_layer, single_layer_matrix
 
@@ -40,30 +39,11 @@ STATES = data_dir() / "states"
 
 
 OPTIONS: dict = {}   # SolverOptions fields for every timed solve (--options)
-QUADRATURE: dict = {}   # single-layer rule overrides for every solve (--quadrature)
-
-
-def rule_item(text: str) -> tuple[str, object]:
-    """'subdivide=1.5' -> ('subdivide', 1.5): a QuadratureRule field and its value."""
-    key, sep, value = text.partition("=")
-    if not sep:
-        raise SystemExit(f"--quadrature wants KEY=VALUE, got {text!r}")
-    for cast in (int, float):
-        try:
-            return key, cast(value)
-        except ValueError:
-            pass
-    return key, value
-
-
-def quad():
-    """The quadrature keyword of every solve (None: the resolution's own rule)."""
-    return dict(QUADRATURE) or None
 
 
 def timed(repeats, *args, **kw):
     """capscale.solve(*args, **kw), timed ``repeats`` times."""
-    kw = {**OPTIONS, "quadrature": quad(), **kw}
+    kw = {**OPTIONS, **kw}
     runs = []
     for _ in range(repeats):
         t = time.perf_counter()
@@ -98,14 +78,9 @@ def main():
     ap.add_argument("--cases", nargs="+", default=["step", "sphere", "end", "flat"])
     ap.add_argument("--options", nargs="*", default=[], metavar="KEY=VALUE",
                     help="SolverOptions fields for the timed solves (slow_newton=0.5 ...)")
-    ap.add_argument("--quadrature", nargs="*", default=[], metavar="KEY=VALUE",
-                    help="single-layer rule overrides of every solve, untimed starts "
-                         "included (subdivide=1.5 ...)")
     ap.add_argument("--json", default=None)
     a = ap.parse_args()
     OPTIONS.update(SolverOptions.parse_item(item) for item in a.options)
-    QUADRATURE.update(rule_item(item) for item in a.quadrature)
-    QuadratureRule.from_dict(QUADRATURE)   # a bad key fails now
     SolverOptions.from_mapping(OPTIONS)   # a bad key or value fails now, not after the first runs
     out = {}
     c1 = capscale.load(STATES / "skalak_C1" / "Ca_1.00000.npz")
@@ -114,27 +89,24 @@ def main():
         r = out.setdefault(res, {})
         # the starting states on this resolution (untimed; immediate where the
         # dataset's state is already on it)
-        base = capscale.solve("skalak", 1.0, 1.0, resolution=res, initial=c1, quadrature=quad())
+        base = capscale.solve("skalak", 1.0, 1.0, resolution=res, initial=c1)
         if "step" in a.cases:
             r["step"] = timed(a.repeats, "skalak", 1.0, 1.25, resolution=res, initial=base)
             r["step"].update(pair_rate(base))
         if "sphere" in a.cases:
             r["sphere"] = timed(1, "skalak", 1.0, 1.0, resolution=res)
         if "end" in a.cases:
-            start = capscale.solve("skalak", 5.0, 4.75, resolution=res, initial=c5,
-                                   quadrature=quad())
+            start = capscale.solve("skalak", 5.0, 4.75, resolution=res, initial=c5)
             r["end"] = timed(1, "skalak", 5.0, 5.0, resolution=res, initial=start)
             # the same step as a sweep takes it: secant predictor through Ca = 4.5
             before = capscale.solve("skalak", 5.0, 4.5, resolution=res,
-                                    initial=capscale.load(STATES / "skalak_C5" / "Ca_4.50000.npz"),
-                                    quadrature=quad())
+                                    initial=capscale.load(STATES / "skalak_C5" / "Ca_4.50000.npz"))
             r["end_secant"] = timed(1, "skalak", 5.0, 5.0, resolution=res, initial=start,
                                     previous=before)
             r["end"].update(pair_rate(start))
         if "flat" in a.cases:
             c01 = capscale.load(STATES / "skalak_C0.1" / "Ca_1.50000.npz")
-            flat = capscale.solve("skalak", 0.1, 1.5, resolution=res, initial=c01,
-                                  quadrature=quad())
+            flat = capscale.solve("skalak", 0.1, 1.5, resolution=res, initial=c01)
             r["flat"] = timed(a.repeats, "skalak", 0.1, 1.625, resolution=res, initial=flat)
             r["flat"].update(pair_rate(flat))
         print(res, json.dumps(r), flush=True)

@@ -32,12 +32,6 @@ from capscale.solver.steady import Problem
 from capscale.solver.subdivided import MAX_PIECES, subdivided_element_apply
 
 
-def polar_points(q, pieces=1):
-    """Points of the polar rule about an interior closest point: 4 sides, two
-    right triangles each, q radial x q angular per angular piece (at least)."""
-    return 8 * q * q * pieces
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("state")
@@ -92,7 +86,7 @@ def main():
           f"{np.count_nonzero(plan.rows[:, COL_TIER] == TIER_POLAR)} near-polar; "
           f"sample {len(rows)}, distance median (a) {np.median(rows[:, COL_DIST]):.3g}")
     print(f"  polar q={q}: error max {e0.max():.2e} median {np.median(e0):.2e}, "
-          f">= {polar_points(q)} points a pair, {t0:.2f} s")
+          f">= {8 * q * q} points a pair (4 sides, two triangles each), {t0:.2f} s")
     for eta in args.eta:
         for g in args.g:
             u, t, pts = subdivided(eta, g)
