@@ -15,7 +15,10 @@ For each state (on its own mesh and quadrature rule, solver/stability.py):
    stability.SEED_TOL or ``--max-products``;
 3. the exact central-difference products, from stage 2's Ritz vectors: the
    ``--modes`` rightmost to the relative residual ``--tol`` (against the
-   largest |eigenvalue|, the iteration's own test) or ``--max-products``.
+   largest |eigenvalue|, the iteration's own test) or ``--max-products``,
+   each correction from the Jacobi-Davidson equation on the seed operator
+   (``inner_products`` seed products in all; ``--plain-corrections``: from P
+   alone, the earlier rows' way).
 Stages 2 and 3 follow only the rightmost mode or two: the smooth modes that
 come next are clustered (e.g. -5.5, -7.1, -7.6 at C = 0.5, Ca = 8.75), and
 converging them costs hundreds of products that the verdict does not need.
@@ -47,7 +50,7 @@ STAGES = ("P", "seed", "exact")
 TIP_RADIUS = 0.05
 
 
-def spectrum(st, k, modes, tol, max_products, until="exact", monitor=None):
+def spectrum(st, k, modes, tol, max_products, until="exact", monitor=None, inner=True):
     """Yield (stage, values so far) for the stages of the module docstring;
     ``monitor(stage, products, values, residuals)`` after each Davidson step."""
     def watch(stage):
@@ -83,10 +86,17 @@ def spectrum(st, k, modes, tol, max_products, until="exact", monitor=None):
     if until == "seed":
         return
     t0 = time.perf_counter()
+    cheap = [0]
+
+    def seed_product(v):
+        cheap[0] += 1
+        return seed.matvec(v)
+
     v, _, n, r = sb.davidson_eigenpairs(J.matvec, P, modes, None, tol, start=2 * modes,
                                         V0=V0, max_products=max_products,
-                                        monitor=watch("exact"))
-    out.update(exact=v, exact_products=n, exact_residuals=r,
+                                        monitor=watch("exact"),
+                                        inner=seed_product if inner else None)
+    out.update(exact=v, exact_products=n, exact_residuals=r, inner_products=cheap[0],
                exact_seconds=time.perf_counter() - t0)
     yield "exact", out
 
@@ -112,6 +122,7 @@ def row_of(rel, h, st, m, out, stage, settings) -> dict:
                    seed_seconds=out["seed_seconds"])
     if "exact" in out:
         row.update(exact_products=int(out["exact_products"]),
+                   inner_products=int(out["inner_products"]),
                    exact_residual=float(np.max(out["exact_residuals"])),
                    exact_seconds=out["exact_seconds"])
     # the best estimate of the rightmost eigenvalue so far, and its growth rate in G
@@ -147,6 +158,8 @@ def main():
     ap.add_argument("--until", choices=STAGES, default="exact", help="the last stage")
     ap.add_argument("--verbose", action="store_true",
                     help="print every Davidson step of stages 2 and 3")
+    ap.add_argument("--plain-corrections", action="store_true",
+                    help="stage 3's corrections from P alone (no inner solves on the seed)")
     ap.add_argument("--vtk-dir", default=None,
                     help="write each state with P's rightmost mode (P_mode_re, P_mode_im)")
     a = ap.parse_args()
@@ -170,7 +183,8 @@ def main():
                   f"{' '.join(f'{e:.1e}' for e in residuals)}", flush=True)
 
         for stage, out in spectrum(st, a.k, a.modes, a.tol, a.max_products, a.until,
-                                   monitor=step if a.verbose else None):
+                                   monitor=step if a.verbose else None,
+                                   inner=not a.plain_corrections):
             if stage == "P":
                 print(f"  P      ({out['P_seconds']:.0f} s): {show(out['P'])}; rightmost mode "
                       f"peaks at x = {np.round(out['P_mode_peak'], 5).tolist()}, "
@@ -187,6 +201,7 @@ def main():
                       flush=True)
             else:
                 print(f"  exact  ({out['exact_products']} products, "
+                      f"{out['inner_products']} seed products in corrections, "
                       f"{out['exact_seconds']:.0f} s, residuals "
                       f"{' '.join(f'{e:.1e}' for e in out['exact_residuals'])}): "
                       f"{show(out['exact'])}", flush=True)

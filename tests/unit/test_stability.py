@@ -167,6 +167,36 @@ def test_a_start_space_close_to_the_eigenvectors_saves_products():
     assert seeded[2] < plain[2]
 
 
+@pytest.mark.parametrize("gap", [1e-3, 1e-1])
+def test_inner_solves_on_a_close_operator_give_the_eigenpairs_of_j_itself(gap):
+    """Corrections from the Jacobi-Davidson equation on an operator M close to
+    J (relative perturbation ``gap``) converge to the eigenpairs of J, not of
+    M; when M is close (1e-3) they take fewer products of J than the
+    corrections from P, and when it is far (1e-1) they still converge."""
+    J, P = _test_matrix()
+    k = 4
+    exact = np.linalg.eigvals(J)
+    want = np.sort_complex(exact[np.argsort(-exact.real)][:k])
+    rng = np.random.default_rng(5)
+    M = J * (1.0 + gap * rng.standard_normal(J.shape))
+    inner = [0]
+
+    def m_product(v):
+        inner[0] += 1
+        return M @ v
+
+    plain = davidson_eigenpairs(lambda v: J @ v, P, k, tol=1e-9)
+    jd = davidson_eigenpairs(lambda v: J @ v, P, k, tol=1e-9, inner=m_product)
+    vals, vecs, products, rel = jd
+    lam = np.abs(vals)      # the iteration's test: against max|theta|
+    assert (rel * lam).max() <= 1e-9 * lam.max() and inner[0] > 0
+    assert np.sort_complex(vals) == pytest.approx(want, abs=1e-7)
+    for lam, u in zip(vals, vecs.T, strict=True):
+        assert np.linalg.norm(J @ u - lam * u) <= 1e-8 * np.abs(vals).max() * np.linalg.norm(u)
+    if gap < 1e-2:
+        assert products < plain[2]
+
+
 def test_seed_operator_is_close_to_the_jacobian_on_a_stressed_capsule():
     """Order 4, Skalak C = 1, Ca = 0.3: the seed operator (cheap rule for the
     shape derivative only) is linear and differs from J by a small part of

@@ -62,6 +62,14 @@ DAVIDSON_TOL = 1e-7
 SEED_TOL = 1e-4
 # ARPACK's tolerance (on its Ritz estimates; the true residuals come out ~1e-6)
 ARNOLDI_TOL = 1e-8
+# the exact stage's corrections (leading_modes with a seed): the Jacobi-Davidson
+# correction equation on the seed operator, solved by GMRES preconditioned with
+# P - theta to this relative residual, in at most INNER_PRODUCTS seed products.
+# The seed operator is within ~1e-3 of J in its eigenvalues (C = 1, Ca = 2.25:
+# 6e-4 for the rightmost), so a correction close to (M - theta)^-1 on u's
+# complement gains about what J - M leaves; a tighter inner solve buys nothing.
+INNER_TOL = 1e-2
+INNER_PRODUCTS = 20
 
 
 @dataclass
@@ -240,7 +248,9 @@ class DenseSpectrum:
 
 def davidson_eigenpairs(matvec, P: np.ndarray | DenseSpectrum, k: int, sigma: float | None = None,
                         tol: float = 1e-6, start: int | None = None, max_basis: int = 80,
-                        max_products: int = 2000, V0: np.ndarray | None = None, monitor=None):
+                        max_products: int = 2000, V0: np.ndarray | None = None, monitor=None,
+                        inner=None, inner_tol: float = INNER_TOL,
+                        inner_products: int = INNER_PRODUCTS):
     """The k rightmost eigenpairs of an operator J (``matvec``), or the k
     nearest ``sigma``, by a generalised Davidson iteration preconditioned with
     a dense approximation P of J.
@@ -257,7 +267,14 @@ def davidson_eigenpairs(matvec, P: np.ndarray | DenseSpectrum, k: int, sigma: fl
     vectors, products, relative residuals |r|/(|theta| |u|)), rightmost (or
     nearest sigma) first.  ``monitor``, if given, is called after each
     Rayleigh-Ritz step with (products so far, Ritz values, relative residuals),
-    to follow a long run."""
+    to follow a long run.
+
+    ``inner``, if given, is the matvec of a cheaper operator M close to J (the
+    seed operator): each correction then solves the Jacobi-Davidson equation
+    (I - u u*)(M - theta)(I - u u*) t = -r, t orthogonal to u, by GMRES
+    preconditioned with P - theta (projected on u's complement), to
+    ``inner_tol`` in at most ``inner_products`` products of M.  Each outer step
+    then gains about the distance of M from J instead of that of P."""
     spec = DenseSpectrum.of(P)
     lam, S, lu_S = spec.lam, spec.S, spec.lu_S
     n = S.shape[0]
@@ -270,6 +287,35 @@ def davidson_eigenpairs(matvec, P: np.ndarray | DenseSpectrum, k: int, sigma: fl
         d = lam - theta
         d[np.abs(d) < 1e-12 * (1.0 + abs(theta))] = 1e-12 * (1.0 + abs(theta))
         return S @ (c / d)
+
+    def jd_correction(r, theta, u):
+        u = u / np.linalg.norm(u)
+        Ku = correction(u, theta)
+        uKu = np.vdot(u, Ku)
+
+        def project(y):
+            return y - u * np.vdot(u, y)
+
+        cplx = bool(np.any(np.iscomplex(r)) or np.any(np.iscomplex(u)) or np.iscomplex(theta))
+        dt = complex if cplx else float
+        if not cplx:
+            u, Ku, uKu, theta = u.real, Ku.real, uKu.real, theta.real
+
+        def precond(y):      # (P - theta)^-1 on u's complement
+            Ky = correction(y, theta)
+            Ky = Ky if cplx else Ky.real
+            return Ky - Ku * (np.vdot(u, Ky) / uKu)
+
+        def op(y):
+            y = project(y)
+            return project(inner(y) - theta * y)
+
+        A_op = spla.LinearOperator((n, n), matvec=op, dtype=dt)
+        M_op = spla.LinearOperator((n, n), matvec=precond, dtype=dt)
+        rhs = -r.astype(dt) if cplx else -r.real
+        t, _ = spla.gmres(A_op, rhs, M=M_op, rtol=inner_tol, atol=0.0,
+                          restart=inner_products, maxiter=1)
+        return project(t)
 
     m0 = min(n - 1, 2 * k + 8 if start is None else start)
     V = _real_span(S[:, rank(lam)[:m0]])
@@ -308,7 +354,11 @@ def davidson_eigenpairs(matvec, P: np.ndarray | DenseSpectrum, k: int, sigma: fl
             V = _orthonormal_columns(_real_span(U), None)
             W = np.column_stack([matvec(v) for v in V.T])
             products += V.shape[1]
-        T = np.column_stack([correction(R[:, i], theta[i]) for i in range(k) if not done[i]])
+        if inner is None:
+            T = np.column_stack([correction(R[:, i], theta[i]) for i in range(k) if not done[i]])
+        else:
+            T = np.column_stack([jd_correction(R[:, i], theta[i], U[:, i])
+                                 for i in range(k) if not done[i]])
         T = _orthonormal_columns(_real_span(T), V)
         if T.shape[1] == 0:
             return theta, U, products, rel
@@ -322,7 +372,7 @@ METHODS = ("davidson", "arnoldi")
 
 def leading_modes(state, k: int = 6, sigma: float | None = None, tol: float | None = None,
                   inner_tol: float = 1e-7, prob: Problem | None = None,
-                  method: str = "davidson", seed: bool = True,
+                  method: str = "davidson", seed: bool = True, inner_solves: bool = True,
                   progress=None) -> StabilityResult:
     """The k rightmost eigenvalues of J (units Gs/(mu a)), or with ``sigma``
     the k nearest sigma, sorted by decreasing real part, with their modes, for
@@ -388,10 +438,15 @@ def leading_modes(state, k: int = 6, sigma: float | None = None, tol: float | No
             S = seed_operator(prob, x, kin, A)
             if progress is not None:
                 S = _counted(S, progress)
-            _, V0, seed_products, _ = davidson_eigenpairs(S.matvec, P, k, None, SEED_TOL)
+            cheap = [0]
+            S = _counted(S, lambda: cheap.__setitem__(0, cheap[0] + 1))
+            _, V0, _, _ = davidson_eigenpairs(S.matvec, P, k, None, SEED_TOL)
         vals, vecs, products, res = davidson_eigenpairs(
             J.matvec, P, k, sigma, DAVIDSON_TOL if tol is None else tol,
-            start=2 * k if seeded else None, V0=V0)
+            start=2 * k if seeded else None, V0=V0,
+            inner=S.matvec if seeded and inner_solves else None)
+        if seeded:
+            seed_products = cheap[0]
         return _result(prob, kin, vals, vecs, np.nan if sigma is None else sigma, products, res,
                        seed_products)
     regular = 0
