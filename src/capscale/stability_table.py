@@ -88,7 +88,8 @@ def stability_table(out, table, k: int = 4, branches=None, every: int = 1, vtk_d
                     sigma: float | None = None, method: str = "davidson"):
     """Compute (or resume) the stability table of the sweep folder ``out``
     into the parquet file ``table``; returns it as a DataFrame sorted by
-    (law, C, Ca).  ``branches`` restricts it to those branch folders,
+    (law, C, Ca).  Rows of states not picked this time (other branches,
+    states skipped by ``every``) are kept.  ``branches`` restricts it to those branch folders,
     ``every`` takes every n-th state of each branch (by Ca; the last always),
     ``jobs`` states are computed at once in worker processes; with ``sigma``
     the rows hold the k eigenvalues nearest sigma, not the rightmost; ``method`` is
@@ -101,7 +102,11 @@ def stability_table(out, table, k: int = 4, branches=None, every: int = 1, vtk_d
     files = _pick_files(out, branches, every)
     old = pd.read_parquet(table) if table.is_file() else pd.DataFrame(columns=[KEY])
     done = {r[KEY]: r for r in old.to_dict("records")}
-    rows, todo = [], []
+    picked = {str(f.relative_to(out)) for f in files}
+    # the rows of states not picked this time (other branches, other states
+    # than every n-th) stay in the table as they are
+    rows = [r for key, r in done.items() if key not in picked]
+    todo = []
     for f in files:
         rel = str(f.relative_to(out))
         h = file_hash(f)
@@ -117,7 +122,8 @@ def stability_table(out, table, k: int = 4, branches=None, every: int = 1, vtk_d
     bar = None
     if progress:
         from tqdm.auto import tqdm
-        bar = tqdm(total=len(files), initial=len(rows), desc="stability", unit="state")
+        bar = tqdm(total=len(files), initial=len(files) - len(todo), desc="stability",
+                   unit="state")
     pool = None
     try:
         if jobs == 1 or len(todo) <= 1:

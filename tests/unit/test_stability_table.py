@@ -75,6 +75,19 @@ def test_one_row_per_state_resumed_unless_the_state_changes(sweep, tmp_path, cal
     assert sorted(calls) == list(CAS)
 
 
+def test_rows_of_states_not_picked_stay_in_the_table(sweep, tmp_path, calls):
+    """A run on fewer states (``every``, or other ``branches``) keeps the rows
+    of the others: it computes the states picked, and drops nothing."""
+    tbl = tmp_path / "stability.parquet"
+    stability_table(sweep, tbl, k=1)
+    calls.clear()
+    df = stability_table(sweep, tbl, k=2, every=2)       # 0.3 and 0.5 again, with k = 2
+    assert sorted(calls) == [0.3, 0.5]
+    kept = pd.read_parquet(tbl).sort_values("Ca")
+    assert kept["Ca"].tolist() == list(CAS) and df["Ca"].tolist() == list(CAS)
+    assert kept["k"].tolist() == [2, 1, 2]
+
+
 def test_same_sigma():
     assert _same_sigma(None, None) and _same_sigma(float("nan"), None)
     assert _same_sigma(0.5, 0.5) and not _same_sigma(None, 0.0)
