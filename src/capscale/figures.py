@@ -1,4 +1,4 @@
-"""The paper's figures 1-11, and figures 12-20 beyond the paper, from capscale's own dataset.
+"""The paper's figures 1-11, and figures 12-22 beyond the paper, from capscale's own dataset.
 
 One function per figure (``figure1`` ... ``figure11``), each taking the
 steady-state table (and, for the shape figures, the dataset folder) and
@@ -957,14 +957,77 @@ def figure21(table, data=None):
     return fig
 
 
+def figure22(table, data=None):
+    """Beyond the paper: the linear stability of the steady states along each
+    branch (data/stability.parquet, `make stability`; octant-symmetric modes
+    only): (a) the growth rate of the least stable mode in units of G against
+    Ca, (b) its decay rate against L_c on log axes.  Rows made on an older
+    numerics set and not yet redone (data/numerics-<set>/stability.parquet)
+    are open markers."""
+    import pandas as pd
+
+    from .dataset import OLDER_NUMERICS, data_dir
+
+    root = data_dir(data)
+    frames = []
+    if (root / "stability.parquet").is_file():
+        frames.append(pd.read_parquet(root / "stability.parquet").assign(older=False))
+    for old in OLDER_NUMERICS:
+        f = root / f"numerics-{old}" / "stability.parquet"
+        if f.is_file():
+            frames.append(pd.read_parquet(f).assign(older=True))
+    if not frames:
+        return _no_data("no stability table in the dataset (make stability)")
+    S = pd.concat(frames, ignore_index=True)
+    # a state's current row wins over an older set's
+    S = S.sort_values("older").drop_duplicates(["law", "C", "Ca"], keep="first")
+    if table is not None and len(table):
+        S = S.merge(table[["law", "C", "Ca", "Lc"]], on=["law", "C", "Ca"], how="left")
+    else:
+        S = S.assign(Lc=np.nan)
+    fig, axs = plt.subplots(1, 2, figsize=(11, 4.2))
+    for (law, C), g in S.groupby(["law", "C"], sort=True):
+        st = STYLE.get((law, C), dict(color="0.4", marker="."))
+        g = g.sort_values("Ca")
+        for older, h in g.groupby("older"):
+            kw = dict(color=st["color"], marker=st["marker"], ms=5,
+                      mfc="none" if older else st["color"], ls="-" if not older else ":")
+            text = label(law, C) + (" (older numerics)" if older else "")
+            axs[0].plot(h["Ca"], h["growth_rate_G"], label=text, **kw)
+            decay = h[h["growth_rate_G"] < 0]
+            axs[1].plot(decay["Lc"], -decay["growth_rate_G"], **kw)
+            grow = h[h["growth_rate_G"] >= 0]
+            if len(grow):
+                axs[1].plot(grow["Lc"], grow["growth_rate_G"], "x", color="tab:red", ms=8,
+                            label="growing (rate shown)")
+    axs[0].axhline(0.0, color="0.5", lw=0.8)
+    axs[0].set_xscale("log")
+    axs[0].set_xlabel("Ca")
+    axs[0].set_ylabel("growth rate of the least stable mode / G")
+    axs[0].set_title("(a) below 0: stable within the octant symmetry", fontsize=10)
+    _plain_log_ticks(axs[0], "x")
+    axs[0].legend(fontsize=7.5, frameon=False)
+    axs[1].set_xscale("log")
+    axs[1].set_yscale("log")
+    axs[1].set_xlabel("$L_c$")
+    axs[1].set_ylabel("decay rate of the least stable mode / G")
+    axs[1].set_title("(b) the relaxation slows as the capsule elongates", fontsize=10)
+    _plain_log_ticks(axs[1])
+    fig.suptitle("Beyond the paper: stability of the steady states along the branches",
+                 fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
 FIGURES = {f"figure{k}": f for k, f in enumerate(
     [figure1, figure2, figure3, figure4, figure5, figure6, figure7, figure8, figure9,
      figure10, figure11, figure12, figure13, figure14, figure15, figure16, figure17,
-     figure18, figure19, figure20, figure21],
+     figure18, figure19, figure20, figure21, figure22],
     start=1)}
-PAPER_FIGURES = [f"figure{k}" for k in range(1, 12)]   # figures 12-21 are beyond the paper
+PAPER_FIGURES = [f"figure{k}" for k in range(1, 12)]   # figures 12-22 are beyond the paper
 NEEDS_STATES = {"figure3", "figure4", "figure7", "figure8", "figure13",
-                "figure17", "figure18", "figure19", "figure20", "figure21"}   # also read data/
+                "figure17", "figure18", "figure19", "figure20", "figure21",
+                "figure22"}   # also read data/
 
 
 def make_all(out="figures", data=None, only=None) -> list[Path]:
