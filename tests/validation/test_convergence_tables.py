@@ -25,7 +25,7 @@ ALL = (0.0, np.inf)
 # the branches whose fine re-solves are still running (`make convergence` resumes): each
 # has rows for some of its states only (test_the_partial_branches_are_covered says which
 # are missing)
-PARTIAL = [("skalak", 0.5), ("skalak", 1.0), ("skalak", 5.0)]
+PARTIAL = [("skalak", 0.5), ("skalak", 1.0)]
 # the issue's targets (issue 10): 1e-5 in the lengths and the area, 1 % in the curvatures
 # and the tensions
 TARGETS = [(SMOOTH, 1e-5), (CURVATURES, 1e-2), (TENSIONS, 1e-2)]
@@ -42,7 +42,7 @@ BOUNDS = [
     ("skalak", 0.5, ALL, TENSIONS, 4.6e-5),
     ("skalak", 1.0, ALL, SMOOTH, 3.3e-6), ("skalak", 1.0, ALL, CURVATURES, 4.2e-4),
     ("skalak", 1.0, ALL, TENSIONS, 3.8e-5),
-    ("skalak", 5.0, ALL, SMOOTH, 5.1e-7), ("skalak", 5.0, ALL, CURVATURES, 1.7e-4),
+    ("skalak", 5.0, ALL, SMOOTH, 7.9e-7), ("skalak", 5.0, ALL, CURVATURES, 1.7e-4),
     ("skalak", 5.0, ALL, TENSIONS, 3.7e-6),
     # beyond the paper (book/softer.md). C = 0: converged but for S_c at its lowest state,
     # Ca = 0.375, whose top is compressed (weakly determined)
