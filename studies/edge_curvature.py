@@ -13,11 +13,15 @@ script solves nothing.  One row per (state, curvature): C_xy and C_xz at the
 tip, C_yz at the front point, the node and fit values on both discretisations,
 and the tip edge's extent across the section in units of the fit's window
 (``edge_per_window``: below 1 the element is smaller than a quarter radius).
+The rows are merged into ``--parquet`` by (law, C, Ca, quantity): a machine
+that holds the fine states of some branches only adds to the table and
+keeps the others' rows (``--fresh`` writes the table anew).
 """
 import argparse
 from pathlib import Path
 
 import numpy as np
+from convergence_study import write   # studies/ is on the path as a script
 
 CURVATURES = (("C_xy", "tip", 2), ("C_xz", "tip", 1), ("C_yz", "front", 0))
 
@@ -57,6 +61,8 @@ def main():
                     help="the re-solved states, <branch>/Ca_*.npz (convergence_dataset.py "
                     "--save-states)")
     ap.add_argument("--parquet", required=True)
+    ap.add_argument("--fresh", action="store_true",
+                    help="replace the table instead of merging the rows into it")
     a = ap.parse_args()
     import pandas as pd
 
@@ -75,9 +81,11 @@ def main():
     t = pd.DataFrame(rows)
     for m in ("node", "fit"):
         t[f"{m}_change"] = (t[f"{m}_coarse"] / t[f"{m}_fine"] - 1).abs()
-    t.to_parquet(a.parquet, index=False)
+    write(t.to_dict("records"), a.parquet, append=not a.fresh,
+          key=("law", "C", "Ca", "quantity"))
     print(t.groupby("quantity")[["node_change", "fit_change"]].agg(["median", "max"]))
-    print(f"{len(t)} rows ({len(t) // len(CURVATURES)} states) -> {a.parquet}")
+    print(f"{len(t)} rows ({len(t) // len(CURVATURES)} states) -> {a.parquet} "
+          f"({len(pd.read_parquet(a.parquet))} rows in all)")
 
 
 if __name__ == "__main__":
