@@ -399,7 +399,13 @@ def leading_modes(state, k: int = 6, sigma: float | None = None, tol: float | No
     Skalak C = 1, Ca = 2 (751 nodes, two tip rings), the four rightmost, one
     run each on a loaded machine: 98 exact products in 2057 s without the
     seed; 54 seed products (94 s) and 74 exact ones (1480 s) with it, the
-    same eigenvalues to 2.3e-8.
+    same eigenvalues to 2.3e-8.  With ``inner_solves`` (the default) the
+    second stage takes each correction from the Jacobi-Davidson equation on
+    the seed operator (``davidson_eigenpairs(inner=...)``); ``seed_products``
+    then counts those products too.  Measured at C = 1, Ca = 2.25 (two tip
+    rings, 2150 unknowns), one run after the other beside two solves: 29
+    exact and 228 seed products, 342 s, against 74 and 56, 633 s, without
+    them; the eigenvalues agree to 5e-8.
 
     ``progress``: called with no argument after every product of J (exact
     or seed), e.g. a tqdm bar's ``update``.
