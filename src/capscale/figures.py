@@ -1013,6 +1013,9 @@ def figure22(table, data=None):
     axs[1].set_ylabel("decay rate of the least stable mode / G")
     axs[1].set_title("(b) the relaxation slows as the capsule elongates", fontsize=10)
     _plain_log_ticks(axs[1])
+    handles, texts = axs[1].get_legend_handles_labels()
+    if handles:     # one entry for the growing states, whichever branch has them
+        axs[1].legend(handles[:1], texts[:1], fontsize=7.5, frameon=False)
     fig.suptitle("Beyond the paper: stability of the steady states along the branches",
                  fontsize=10)
     fig.tight_layout()

@@ -140,6 +140,15 @@ def test_committed_stability_table_is_the_solvers_on_the_dataset():
     c1 = select_branch(S, "skalak", 1.0)
     assert len(c1) >= 3 and c1["stable"].all()
     assert np.all(np.diff(c1["growth_rate_G"]) > 0)
+    # what book/dynamics.md says of every branch in the table: a state whose
+    # membrane is in tension everywhere (tau_min > 0) is stable, and one
+    # compressed at the top (tau_W^y < 0) has a growing mode
+    steady = pd.read_parquet(data_file("steady_states.parquet"))
+    m = S.merge(steady[["law", "C", "Ca", "tau_min", "tau_W_y"]], on=["law", "C", "Ca"])
+    assert len(m) == len(S)
+    tensed, compressed = m[m["tau_min"] > 0], m[m["tau_W_y"] < 0]
+    assert tensed["stable"].all(), tensed.loc[~tensed["stable"], ["branch", "Ca"]]
+    assert (compressed["growth_rate_G"] > 0).all(), compressed[["branch", "Ca"]]
     r = S.loc[S["seconds"].idxmin()]
     sigma = None if np.isnan(r.sigma) else float(r.sigma)
     row = stability_row(states / r.file, k=int(r.k), sigma=sigma, method=r.method)
