@@ -87,11 +87,7 @@ def spectrum(st, k, modes, tol, max_products, until="exact", monitor=None, inner
         return
     t0 = time.perf_counter()
     cheap = [0]
-
-    def seed_product(v):
-        cheap[0] += 1
-        return seed.matvec(v)
-
+    seed_product = sb._counted(seed, lambda: cheap.__setitem__(0, cheap[0] + 1)).matvec
     v, _, n, r = sb.davidson_eigenpairs(J.matvec, P, modes, None, tol, start=2 * modes,
                                         V0=V0, max_products=max_products,
                                         monitor=watch("exact"),

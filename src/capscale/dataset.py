@@ -65,6 +65,28 @@ def file_numerics(f) -> str:
     return parent.removeprefix("numerics-") if parent.startswith("numerics-") else DEFAULT_NUMERICS
 
 
+def load_stability(path=None):
+    """The stability table (data/stability.parquet) with, for the states it does not hold
+    yet, the rows kept from an older numerics set; column ``numerics`` says which set made
+    each row.  Empty when there is no stability table at all."""
+    import pandas as pd
+
+    root = data_dir(path)
+    frames = []
+    if (root / "stability.parquet").is_file():
+        frames.append(pd.read_parquet(root / "stability.parquet").assign(
+            numerics=file_numerics(root / "stability.parquet")))
+    for old in OLDER_NUMERICS:
+        f = root / f"numerics-{old}" / "stability.parquet"
+        if f.is_file():
+            frames.append(pd.read_parquet(f).assign(numerics=old))
+    if not frames:
+        return pd.DataFrame()
+    S = pd.concat(frames, ignore_index=True)    # the current row of a state comes first
+    S = S.drop_duplicates(["law", "C", "Ca"], keep="first")
+    return S.sort_values(["branch", "Ca"], ignore_index=True)
+
+
 def load_table(path=None):
     """The steady-state table (pandas DataFrame)."""
     import pandas as pd

@@ -964,23 +964,13 @@ def figure22(table, data=None):
     Ca, (b) its decay rate against L_c on log axes.  Rows made on an older
     numerics set and not yet redone (data/numerics-<set>/stability.parquet)
     are open markers."""
-    import pandas as pd
+    from .dataset import load_stability
+    from .solver.numerics import DEFAULT_NUMERICS
 
-    from .dataset import OLDER_NUMERICS, data_dir
-
-    root = data_dir(data)
-    frames = []
-    if (root / "stability.parquet").is_file():
-        frames.append(pd.read_parquet(root / "stability.parquet").assign(older=False))
-    for old in OLDER_NUMERICS:
-        f = root / f"numerics-{old}" / "stability.parquet"
-        if f.is_file():
-            frames.append(pd.read_parquet(f).assign(older=True))
-    if not frames:
+    S = load_stability(data)
+    if not len(S):
         return _no_data("no stability table in the dataset (make stability)")
-    S = pd.concat(frames, ignore_index=True)
-    # a state's current row wins over an older set's
-    S = S.sort_values("older").drop_duplicates(["law", "C", "Ca"], keep="first")
+    S = S.assign(older=S["numerics"] != DEFAULT_NUMERICS)
     if table is not None and len(table):
         S = S.merge(table[["law", "C", "Ca", "Lc"]], on=["law", "C", "Ca"], how="left")
     else:

@@ -289,17 +289,16 @@ def davidson_eigenpairs(matvec, P: np.ndarray | DenseSpectrum, k: int, sigma: fl
         return S @ (c / d)
 
     def jd_correction(r, theta, u):
+        cplx = bool(np.any(np.iscomplex(r)) or np.any(np.iscomplex(u)) or np.iscomplex(theta))
+        dt = complex if cplx else float
         u = u / np.linalg.norm(u)
         Ku = correction(u, theta)
         uKu = np.vdot(u, Ku)
+        if not cplx:
+            u, Ku, uKu, theta = u.real, Ku.real, uKu.real, theta.real
 
         def project(y):
             return y - u * np.vdot(u, y)
-
-        cplx = bool(np.any(np.iscomplex(r)) or np.any(np.iscomplex(u)) or np.iscomplex(theta))
-        dt = complex if cplx else float
-        if not cplx:
-            u, Ku, uKu, theta = u.real, Ku.real, uKu.real, theta.real
 
         def precond(y):      # (P - theta)^-1 on u's complement
             Ky = correction(y, theta)
