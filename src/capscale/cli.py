@@ -248,7 +248,7 @@ def _stability_table(args) -> int:
         df = stability_table(args.state, out, k=args.k, branches=args.branch,
                              every=args.every, vtk_dir=args.vtk_dir, jobs=args.jobs,
                              progress=progress, errors=errors, sigma=args.sigma,
-                             method=args.method)
+                             method=args.method, Ca=args.Ca)
     except (ValueError, FileNotFoundError) as exc:
         raise CLIError(str(exc)) from exc
     for f, why in errors:
@@ -515,6 +515,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "state of each branch (and its last)")
     b.add_argument("--branch", nargs="+", default=None,
                    help="with a sweep folder: only these branch folders")
+    b.add_argument("--Ca", nargs="+", type=_number("Ca"), default=None,
+                   help="with a sweep folder: only the states at these Ca (instead of "
+                        "--every)")
     b.add_argument("--vtk-dir", default=None, help="with a sweep folder: write each state "
                    "with its modes (VTK_DIR/<branch>/Ca_*.vtu)")
     b.add_argument("--jobs", type=int, default=1, help="with a sweep folder: states at once")

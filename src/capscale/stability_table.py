@@ -85,7 +85,7 @@ def _write_atomic(df, path: Path) -> None:
 
 def stability_table(out, table, k: int = 4, branches=None, every: int = 1, vtk_dir=None,
                     jobs: int = 1, progress: bool = False, errors: list | None = None,
-                    sigma: float | None = None, method: str = "davidson"):
+                    sigma: float | None = None, method: str = "davidson", Ca=None):
     """Compute (or resume) the stability table of the sweep folder ``out``
     into the parquet file ``table``; returns it as a DataFrame sorted by
     (law, C, Ca).  Rows of states not picked this time (other branches,
@@ -93,13 +93,16 @@ def stability_table(out, table, k: int = 4, branches=None, every: int = 1, vtk_d
     ``every`` takes every n-th state of each branch (by Ca; the last always),
     ``jobs`` states are computed at once in worker processes; with ``sigma``
     the rows hold the k eigenvalues nearest sigma, not the rightmost; ``method`` is
-    the eigen solver (a row made by another is recomputed).  States that
+    the eigen solver (a row made by another is recomputed); ``Ca`` (a list) takes, instead
+    of every n-th, the states at these Ca in each branch picked.  States that
     fail are appended to ``errors`` as (file, reason) and left out."""
     import pandas as pd
 
     _check_arguments(k, every, jobs, method)
     out, table = Path(out), Path(table)
-    files = _pick_files(out, branches, every)
+    if Ca is not None and every != 1:
+        raise ValueError("give either every (n-th states) or Ca (states at given Ca), not both")
+    files = _pick_files(out, branches, every, Ca)
     old = pd.read_parquet(table) if table.is_file() else pd.DataFrame(columns=[KEY])
     done = {r[KEY]: r for r in old.to_dict("records")}
     picked = {str(f.relative_to(out)) for f in files}
@@ -166,9 +169,10 @@ def _check_arguments(k, every, jobs, method) -> None:
         raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
 
 
-def _pick_files(out: Path, branches, every: int) -> list:
+def _pick_files(out: Path, branches, every: int, Ca=None) -> list:
     """The state files of the sweep folder ``out``: every n-th of each branch
-    folder (by Ca; the last always), only ``branches`` when given."""
+    folder (by Ca; the last always), only ``branches`` when given; with ``Ca``,
+    the states at those values (each must be found in some branch)."""
     if not out.is_dir():
         raise FileNotFoundError(f"{out}: no such sweep folder")
     folders = sorted(p for p in out.iterdir() if p.is_dir())
@@ -177,13 +181,28 @@ def _pick_files(out: Path, branches, every: int) -> list:
         if unknown:
             raise ValueError(f"no branch folder(s) {sorted(unknown)} in {out}")
         folders = [p for p in folders if p.name in branches]
+    wanted = None if Ca is None else np.asarray(Ca, dtype=float)
+    found = set()
     files = []
     for p in folders:
         fs = sorted(p.glob("Ca_*.npz"), key=lambda f: float(f.stem[3:]))
-        picked = fs[::every]
-        if fs and fs[-1] not in picked:
-            picked.append(fs[-1])
+        if wanted is None:
+            picked = fs[::every]
+            if fs and fs[-1] not in picked:
+                picked.append(fs[-1])
+        else:
+            picked = []
+            for f in fs:
+                hit = np.flatnonzero(np.isclose(float(f.stem[3:]), wanted, rtol=1e-9, atol=0))
+                if hit.size:
+                    picked.append(f)
+                    found.update(hit.tolist())
         files += picked
+    if wanted is not None:
+        missing = [f"{c:g}" for i, c in enumerate(wanted) if i not in found]
+        if missing:
+            raise FileNotFoundError(f"{out}: no state at Ca = {', '.join(missing)} in the "
+                                    "branch folders picked")
     if not files:
         raise FileNotFoundError(f"{out}: no states (Ca_*.npz) in its branch folders")
     return files

@@ -88,6 +88,18 @@ def test_rows_of_states_not_picked_stay_in_the_table(sweep, tmp_path, calls):
     assert kept["k"].tolist() == [2, 1, 2]
 
 
+def test_states_picked_by_Ca(sweep, tmp_path, calls):
+    """``Ca`` computes the states at those values only (not every n-th); a value with no
+    state, or giving ``every`` as well, is an error that says so."""
+    tbl = tmp_path / "stability.parquet"
+    df = stability_table(sweep, tbl, k=1, Ca=[0.5, 0.3])
+    assert sorted(calls) == [0.3, 0.5] and df["Ca"].tolist() == [0.3, 0.5]
+    with pytest.raises(FileNotFoundError, match="no state at Ca = 0.35"):
+        stability_table(sweep, tbl, k=1, Ca=[0.4, 0.35])
+    with pytest.raises(ValueError, match="not both"):
+        stability_table(sweep, tbl, k=1, Ca=[0.4], every=2)
+
+
 def test_same_sigma():
     assert _same_sigma(None, None) and _same_sigma(float("nan"), None)
     assert _same_sigma(0.5, 0.5) and not _same_sigma(None, 0.0)
