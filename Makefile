@@ -8,7 +8,7 @@ DATA_ABS := $(abspath $(DATA))
 export CAPSCALE_DATA := $(DATA_ABS)
 STAMP   := $(VENV)/.installed
 
-.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-hard edge-curvature convergence-orders convergence-tip reach-table branch-ends branch-end-c05 branch-end-c05-sweep branch-end-c05-fine slack-onset slack-onset-fine tip-spectrum mesh-options quadrature startup folds stability whole-surface figures book clean
+.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-hard edge-curvature convergence-orders convergence-tip reach-table branch-ends branch-end-c05 branch-end-c05-sweep branch-end-c05-fine slack-onset slack-onset-fine tip-spectrum mesh-options quadrature startup folds stability whole-surface compressed-rate figures book clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -322,6 +322,14 @@ whole-surface: $(STAMP)
 	    --k 12 --parquet $(DATA)/whole_surface.parquet
 	NUMBA_NUM_THREADS=1 $(BIN)/python studies/whole_surface.py --order 6 --cases $(WHOLE_CASES) \
 	    --k 12 --parquet $(DATA)/whole_surface.parquet
+
+## compressed-rate: the growth rate of a compressed bending-free state against the mesh, fixed
+## orders 6-14 at C = -0.25, Ca = 0.005 and C = 1, Ca = 0.05 (studies/compressed_rate.py ->
+## data/compressed_rate.parquet; about 3 min on one core)
+COMPRESSED_CASES := skalak:-0.25:0.005 skalak:1:0.05
+compressed-rate: $(STAMP)
+	NUMBA_NUM_THREADS=1 $(BIN)/python studies/compressed_rate.py --cases $(COMPRESSED_CASES) \
+	    --orders 6 8 10 12 14 --parquet $(DATA)/compressed_rate.parquet
 
 ## stability: the rightmost octant-symmetric eigenvalues of every STABILITY_EVERY-th state
 ## of each branch (and its last) -> data/stability.parquet (resumable), modes as VTK in

@@ -118,6 +118,34 @@ def test_committed_whole_surface_table_is_consistent():
     assert np.allclose(r.eigenvalues.real / st.Ca, row["rate_G"], rtol=1e-5)
 
 
+def test_compressed_states_grow_at_the_mesh_scale():
+    """data/compressed_rate.parquet (make compressed-rate): a compressed bending-free state
+    (tau_min < 0 at the top) has a growing mode whose rate scales like 1/h with the node
+    spacing h, as a flat compressed membrane's |tau| k / (4 mu) does at a wavelength fixed
+    in node spacings: the slope of log rate against log h is -1 within 0.1, and that
+    wavelength varies by less than 15 % from order 6 to 14.  The order-6 row is recomputed."""
+    import pandas as pd
+
+    from capscale.dataset import data_dir
+    from tests.helpers import import_study
+
+    T = pd.read_parquet(data_dir() / "compressed_rate.parquet")
+    assert len(T) and T["version"].notna().all()
+    assert (T["tau_min"] < 0).all() and (T["rate"] > 0).all()
+    assert (T["eigen_residual"] < 1e-6).all() and (T["rate_imag"] == 0).all()
+    for key, g in T.groupby(["law", "C", "Ca"]):
+        assert g["order"].nunique() >= 4, key
+        slope = np.polyfit(np.log(g["node_spacing"]), np.log(g["rate"]), 1)[0]
+        assert abs(slope + 1) < 0.1, (key, slope)
+        w = g["wavelength_over_h"]
+        assert w.max() / w.min() < 1.15, (key, w.tolist())
+    # the table is the solver's
+    r = T[(T.C == -0.25) & (T.order == T.order.min())].iloc[0]
+    rate_row = import_study("compressed_rate").rate_row
+    row, _ = rate_row(r.law, r.C, r.Ca, int(r.order), float(r.resolution.split(",")[2]))
+    assert np.isclose(row["rate"], r.rate, rtol=1e-6) and row["nodes"] == r.nodes
+
+
 def test_committed_stability_table_is_the_solvers_on_the_dataset():
     """data/stability.parquet (make stability): every row is of a dataset state
     as it is now (the file's hash), its eigenpairs were solved (residual at most
