@@ -379,8 +379,9 @@ def leading_modes(state, k: int = 6, sigma: float | None = None, tol: float | No
 
     ``method="davidson"`` (the default): :func:`davidson_eigenpairs`,
     preconditioned by the dense approximation of J (one product per new
-    search direction, no inner solves), to the relative residual ``tol``
-    (default DAVIDSON_TOL).  Measured at order 6, Skalak C = 1, Ca = 0.05,
+    search direction, no inner solves), to the residual ``tol`` relative to the
+    largest |eigenvalue| sought (default DAVIDSON_TOL; the result's ``residuals``
+    are relative to each eigenvalue, so larger for those near 0).  Measured at order 6, Skalak C = 1, Ca = 0.05,
     the four rightmost: 42 products against ARPACK's 593, 39 s against 439 s
     on a loaded machine, the same eigenvalues to 6 digits.  With ``sigma``
     it uses harmonic Ritz values and returns converged eigenpairs *near*
