@@ -149,7 +149,8 @@ def test_compressed_states_grow_at_the_mesh_scale():
 def test_committed_stability_table_is_the_solvers_on_the_dataset():
     """data/stability.parquet (make stability): every row is of a dataset state
     as it is now (the file's hash), its eigenpairs were solved (residual at most
-    1e-6 against the row's largest eigenvalue), and the quickest row recomputed gives the same eigenvalues to 1e-6.
+    1e-6 against the row's largest eigenvalue), and the quickest row recomputed
+    gives the same eigenvalues to 1e-6.
     Along C = 1 the least stable mode relaxes ever more slowly as the capsule
     lengthens, and no state of it is unstable (what book/dynamics.md says)."""
     import pandas as pd

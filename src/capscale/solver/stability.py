@@ -377,35 +377,33 @@ def leading_modes(state, k: int = 6, sigma: float | None = None, tol: float | No
     the k nearest sigma, sorted by decreasing real part, with their modes, for
     a steady ``state`` (a State, or its node positions with ``prob``).
 
-    ``method="davidson"`` (the default): :func:`davidson_eigenpairs`,
-    preconditioned by the dense approximation of J (one product per new
-    search direction, no inner solves), to the residual ``tol`` relative to the
-    largest |eigenvalue| sought (default DAVIDSON_TOL; the result's ``residuals``
-    are relative to each eigenvalue, so larger for those near 0).  Measured at order 6, Skalak C = 1, Ca = 0.05,
-    the four rightmost: 42 products against ARPACK's 593, 39 s against 439 s
-    on a loaded machine, the same eigenvalues to 6 digits.  With ``sigma``
-    it uses harmonic Ritz values and returns converged eigenpairs *near*
-    sigma, not always the nearest: it settles on those its start space (the
-    approximation's eigenvectors nearest sigma) leads to (measured on the
-    closed surface of C = 1, Ca = 0.3, order 4: sigma at the symmetric mode
-    -1.463 G returned the translation at -1.0 G).  Where the nearest matters,
-    use ``method="arnoldi"``, whose shift-invert targets the nearest.
-    With ``seed`` (the default; rightmost eigenvalues only, not with
-    ``sigma``) the iteration runs twice: first on the
-    cheap products of :func:`seed_operator` to SEED_TOL, then on the exact
-    products from the Ritz vectors found (the start space filled up to 2k
-    with P's eigenvectors); the result's ``matvecs`` counts the exact
-    products, ``seed_products`` the cheap ones.  Measured on numerics 0.3,
-    Skalak C = 1, Ca = 2 (751 nodes, two tip rings), the four rightmost, one
-    run each on a loaded machine: 98 exact products in 2057 s without the
-    seed; 54 seed products (94 s) and 74 exact ones (1480 s) with it, the
-    same eigenvalues to 2.3e-8.  With ``inner_solves`` (the default) the
-    second stage takes each correction from the Jacobi-Davidson equation on
-    the seed operator (``davidson_eigenpairs(inner=...)``); ``seed_products``
-    then counts those products too.  Measured at C = 1, Ca = 2.25 (two tip
-    rings, 2150 unknowns), one run after the other beside two solves: 29
-    exact and 228 seed products, 342 s, against 74 and 56, 633 s, without
-    them; the eigenvalues agree to 5e-8.
+    ``method="davidson"`` (the default): :func:`davidson_eigenpairs`, preconditioned
+    by the dense approximation of J (one product per new search direction, no inner
+    solves), to the residual ``tol`` relative to the largest |eigenvalue| sought
+    (default DAVIDSON_TOL; the result's ``residuals`` are relative to each
+    eigenvalue, so larger for those near 0).  Measured at order 6, Skalak C = 1, Ca
+    = 0.05, the four rightmost: 42 products against ARPACK's 593, 39 s against 439 s
+    on a loaded machine, the same eigenvalues to 6 digits.  With ``sigma`` it uses
+    harmonic Ritz values and returns converged eigenpairs *near* sigma, not always
+    the nearest: it settles on those its start space (the approximation's
+    eigenvectors nearest sigma) leads to (measured on the closed surface of C = 1,
+    Ca = 0.3, order 4: sigma at the symmetric mode -1.463 G returned the translation
+    at -1.0 G).  Where the nearest matters, use ``method="arnoldi"``, whose
+    shift-invert targets the nearest. With ``seed`` (the default; rightmost
+    eigenvalues only, not with ``sigma``) the iteration runs twice: first on the
+    cheap products of :func:`seed_operator` to SEED_TOL, then on the exact products
+    from the Ritz vectors found (the start space filled up to 2k with P's
+    eigenvectors); the result's ``matvecs`` counts the exact products,
+    ``seed_products`` the cheap ones.  Measured on numerics 0.3, Skalak C = 1, Ca =
+    2 (751 nodes, two tip rings), the four rightmost, one run each on a loaded
+    machine: 98 exact products in 2057 s without the seed; 54 seed products (94 s)
+    and 74 exact ones (1480 s) with it, the same eigenvalues to 2.3e-8.  With
+    ``inner_solves`` (the default) the second stage takes each correction from the
+    Jacobi-Davidson equation on the seed operator
+    (``davidson_eigenpairs(inner=...)``); ``seed_products`` then counts those
+    products too.  Measured at C = 1, Ca = 2.25 (two tip rings, 2150 unknowns), one
+    run after the other beside two solves: 29 exact and 228 seed products, 342 s,
+    against 74 and 56, 633 s, without them; the eigenvalues agree to 5e-8.
 
     ``progress``: called with no argument after every product of J (exact
     or seed), e.g. a tqdm bar's ``update``.
