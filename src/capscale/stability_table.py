@@ -98,10 +98,8 @@ def stability_table(out, table, k: int = 4, branches=None, every: int = 1, vtk_d
     fail are appended to ``errors`` as (file, reason) and left out."""
     import pandas as pd
 
-    _check_arguments(k, every, jobs, method)
+    _check_arguments(k, every, jobs, method, Ca)
     out, table = Path(out), Path(table)
-    if Ca is not None and every != 1:
-        raise ValueError("give either every (n-th states) or Ca (states at given Ca), not both")
     files = _pick_files(out, branches, every, Ca)
     old = pd.read_parquet(table) if table.is_file() else pd.DataFrame(columns=[KEY])
     done = {r[KEY]: r for r in old.to_dict("records")}
@@ -159,7 +157,7 @@ def stability_table(out, table, k: int = 4, branches=None, every: int = 1, vtk_d
     return df
 
 
-def _check_arguments(k, every, jobs, method) -> None:
+def _check_arguments(k, every, jobs, method, Ca=None) -> None:
     from .solver.stability import METHODS
 
     for name, v in (("k", k), ("every", every), ("jobs", jobs)):
@@ -167,6 +165,8 @@ def _check_arguments(k, every, jobs, method) -> None:
             raise ValueError(f"{name} must be a positive integer, got {v!r}")
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    if Ca is not None and every != 1:
+        raise ValueError("give either every (n-th states) or Ca (states at given Ca), not both")
 
 
 def _pick_files(out: Path, branches, every: int, Ca=None) -> list:

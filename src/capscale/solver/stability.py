@@ -381,8 +381,8 @@ def leading_modes(state, k: int = 6, sigma: float | None = None, tol: float | No
     by the dense approximation of J (one product per new search direction, no inner
     solves), to the residual ``tol`` relative to the largest |eigenvalue| sought
     (default DAVIDSON_TOL; the result's ``residuals`` are relative to each
-    eigenvalue, so larger for those near 0).  Measured at order 6, Skalak C = 1, Ca
-    = 0.05, the four rightmost: 42 products against ARPACK's 593, 39 s against 439 s
+    eigenvalue, so larger for those near 0).  Measured at order 6, Skalak C = 1,
+    Ca = 0.05, the four rightmost: 42 products against ARPACK's 593, 39 s against 439 s
     on a loaded machine, the same eigenvalues to 6 digits.  With ``sigma`` it uses
     harmonic Ritz values and returns converged eigenpairs *near* sigma, not always
     the nearest: it settles on those its start space (the approximation's
@@ -394,8 +394,8 @@ def leading_modes(state, k: int = 6, sigma: float | None = None, tol: float | No
     cheap products of :func:`seed_operator` to SEED_TOL, then on the exact products
     from the Ritz vectors found (the start space filled up to 2k with P's
     eigenvectors); the result's ``matvecs`` counts the exact products,
-    ``seed_products`` the cheap ones.  Measured on numerics 0.3, Skalak C = 1, Ca =
-    2 (751 nodes, two tip rings), the four rightmost, one run each on a loaded
+    ``seed_products`` the cheap ones.  Measured on numerics 0.3, Skalak C = 1,
+    Ca = 2 (751 nodes, two tip rings), the four rightmost, one run each on a loaded
     machine: 98 exact products in 2057 s without the seed; 54 seed products (94 s)
     and 74 exact ones (1480 s) with it, the same eigenvalues to 2.3e-8.  With
     ``inner_solves`` (the default) the second stage takes each correction from the
