@@ -146,6 +146,73 @@ def test_compressed_states_grow_at_the_mesh_scale():
     assert np.isclose(row["rate"], r.rate, rtol=1e-6) and row["nodes"] == r.nodes
 
 
+def test_verdict_changes_where_the_top_goes_into_tension_as_the_mesh_is_refined():
+    """data/verdict_change.parquet (make verdict-change): states either side of
+    tau_W^y = 0 on C = 0.1 and C = 0, on the dataset's meshes (order 10) and at order 12.
+    A tensed state (tau_min > 0) decays, at the same rate on both meshes (to 1 %: the
+    rate is the shape's), and every growing state is compressed.  Along each mesh the
+    rightmost eigenvalues of the compressed C = 0.1 states lie on one line in |tau_min|,
+    sigma = s (|tau_min| - tau_c), within 5 % of the largest: the state grows beyond a
+    threshold tau_c > 0, the slope s is a wavenumber k = 4 s in proportion to 1/h (k h
+    the same on both meshes to 15 %), and tau_c is smaller on the finer mesh, so the
+    change of verdict moves towards tau_min = 0 as the mesh is refined.  On a compressed
+    state the finer mesh is the less stable.  The rows at the dataset's own states and
+    meshes are those of data/stability.parquet (to 1e-5 Gs/(mu a))."""
+    import pandas as pd
+
+    from capscale.dataset import data_dir
+
+    V = pd.read_parquet(data_dir() / "verdict_change.parquet")
+    assert len(V) and V["version"].notna().all() and (V["rate_imag"] == 0).all()
+    tensed = V[V["tau_min"] > 0]
+    assert len(tensed) and (tensed["rate"] < 0).all(), tensed[["C", "Ca", "order", "rate"]]
+    assert (V.loc[V["rate"] > 0, "tau_min"] < 0).all()
+    assert set(V.loc[V["C"] == 0.1, "order"]) == {10, 12}
+    for C, g in V.groupby("C"):      # the states computed on both meshes
+        if g["order"].nunique() < 2:
+            continue
+        two = g.pivot(index="Ca", columns="order", values=["rate", "tau_min"]).dropna()
+        for Ca, r in two.iterrows():
+            lo, hi = r["rate"][10], r["rate"][12]
+            if r["tau_min"][10] < 0:
+                assert hi > lo, (C, Ca, lo, hi)
+            else:
+                assert hi == pytest.approx(lo, rel=0.01), (C, Ca, lo, hi)
+    fit = {}
+    for order, g in V[(V["C"] == 0.1) & (V["tau_min"] < 0)].groupby("order"):
+        assert len(g) >= 3 and (g["rate"] > 0).any(), order
+        x, y = g["tau_min"].abs().to_numpy(), g["rate"].to_numpy()
+        s_, c_ = np.polyfit(x, y, 1)
+        assert s_ > 0 and c_ < 0, (order, s_, c_)
+        assert np.abs(y - (s_ * x + c_)).max() < 0.05 * np.abs(y).max(), (order, y, s_ * x + c_)
+        fit[order] = (4 * s_ * g["node_spacing"].median(), -c_ / s_)
+    (kh10, tc10), (kh12, tc12) = fit[10], fit[12]
+    assert abs(kh12 / kh10 - 1) < 0.15 and 0 < tc12 < tc10, fit
+    S = pd.read_parquet(data_dir() / "stability.parquet")
+    same = V.merge(S[["law", "C", "Ca", "rightmost_re"]], on=["law", "C", "Ca"])
+    own = [f.endswith(f"Ca_{Ca:.5f}.npz") for f, Ca in zip(same["start"], same["Ca"], strict=True)]
+    same = same[np.array(own) & (same["order"] == 10)]
+    assert len(same) >= 2
+    # the study solves the state again from the dataset's (to the same tolerance, 1e-6 G a),
+    # so its eigenvalue agrees to about that, not to round-off
+    assert np.allclose(same["rate"], same["rightmost_re"], rtol=0, atol=1e-5), same
+
+
+@pytest.mark.slow
+def test_verdict_change_table_is_the_solvers():
+    """The quickest row of data/verdict_change.parquet, recomputed (a few minutes)."""
+    import pandas as pd
+
+    from capscale.dataset import data_dir
+    from tests.helpers import import_study
+
+    V = pd.read_parquet(data_dir() / "verdict_change.parquet")
+    r = V.loc[(V["solve_seconds"] + V["stability_seconds"]).idxmin()]
+    row = import_study("verdict_change").verdict_row(r.law, r.C, r.Ca, int(r.order))
+    assert row["nodes"] == r.nodes and row["resolution"] == r.resolution
+    assert np.isclose(row["rate"], r.rate, rtol=1e-5) and np.isclose(row["tau_min"], r.tau_min)
+
+
 def test_committed_stability_table_is_the_solvers_on_the_dataset():
     """data/stability.parquet (make stability): every row is of a dataset state
     as it is now (the file's hash), its eigenpairs were solved (residual at most

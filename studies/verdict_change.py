@@ -1,0 +1,99 @@
+"""Where a branch changes stability, on two meshes: either side of tau_W^y = 0.
+
+On the branches whose lowest states are compressed at the top point
+(tau_W^y < 0), the stability table (make stability) turns from growing to
+decaying between the last compressed dataset state and the first tensed one.
+If the growing mode is the compressed membrane's own (rate ~ |tau| k / (4 mu),
+cut off at the mesh scale: studies/compressed_rate.py), the turn must sit where
+the most compressive tension tau_min crosses zero, on every mesh: on the
+compressed side the rate rises as the mesh is refined, on the tensed side the
+decay rate is a property of the shape and the two meshes agree.
+
+Each case is ``law:C:Ca1,Ca2,...``.  Each state is solved from the dataset
+state of the branch nearest in Ca, on that state's mesh with its polynomial
+order replaced by each of ``--orders`` (the tip rings and rim strips kept).
+A row holds the rightmost octant eigenvalue (k of them computed), tau_W^y,
+tau_min, the smallest node spacing and the work.
+
+    NUMBA_NUM_THREADS=1 python studies/verdict_change.py \\
+        --cases skalak:0.1:0.375,0.3775,0.38,0.385,0.4,0.5 --orders 10 12 \\
+        --parquet data/verdict_change.parquet
+
+The table is merged by (law, C, Ca, order); runs of different orders may write
+to it at once.
+"""
+import argparse
+import time
+
+import numpy as np
+from convergence_study import write   # studies/ is on the path as a script
+
+import capscale
+from capscale.analysis.measure import measure
+from capscale.dataset import data_dir, load_table, select_branch
+from capscale.solver.newton import node_spacing
+from capscale.solver.stability import leading_modes
+
+
+def nearest_state(law, C, Ca) -> str:
+    """The dataset's state file (relative to data/states) of the branch (law, C)
+    nearest to Ca."""
+    b = select_branch(load_table(), law, C)
+    if b.empty:
+        raise ValueError(f"no dataset branch {law} C={C}")
+    return b.loc[(b["Ca"] - Ca).abs().idxmin(), "file"]
+
+
+def verdict_row(law, C, Ca, order, k=4) -> dict:
+    """The row of one state at one order."""
+    start_file = nearest_state(law, C, Ca)
+    start = capscale.load(data_dir() / "states" / start_file)
+    res = list(start.resolution.as_tuple())
+    res[0] = order
+    res = ",".join(f"{v:g}" for v in res)
+    t0 = time.perf_counter()
+    st = capscale.solve(law, C, Ca, resolution=res, initial=start)
+    if not st.converged:
+        raise RuntimeError(f"{law} C={C} Ca={Ca} at {res}: {st.reason}")
+    t1 = time.perf_counter()
+    modes = leading_modes(st, k=k)
+    t2 = time.perf_counter()
+    m = measure(st)
+    x = np.asarray(st.x, dtype=float)
+    lam = modes.eigenvalues[0]
+    return dict(law=st.law, C=st.C, Ca=st.Ca, order=order, resolution=res,
+                start=start_file,
+                nodes=int(x.shape[0]), node_spacing=node_spacing(st.mesh, x),
+                tau_W_y=float(m.tau_W_y), tau_min=float(m.tau_min), Lc=float(m.Lc),
+                rate=float(lam.real), rate_G=float(lam.real) / Ca, rate_imag=float(lam.imag),
+                eigenvalues_re=[float(v.real) for v in modes.eigenvalues],
+                eigen_residual=float(modes.residuals[0]), products=int(modes.matvecs),
+                residual=float(st.residual), solve_seconds=t1 - t0,
+                stability_seconds=t2 - t1, version=capscale.__version__)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--cases", nargs="+", required=True,
+                    help="law:C:Ca1,Ca2,..., e.g. skalak:0.1:0.375,0.4")
+    ap.add_argument("--orders", nargs="+", type=int, default=[10, 12])
+    ap.add_argument("--k", type=int, default=4)
+    ap.add_argument("--parquet", required=True)
+    args = ap.parse_args()
+    for case in args.cases:
+        law, C, Cas = case.split(":")
+        for Ca in (float(v) for v in Cas.split(",")):
+            for order in args.orders:
+                try:
+                    row = verdict_row(law, float(C), Ca, order, args.k)
+                except RuntimeError as exc:      # no steady state on this mesh: say so
+                    print(f"{case} Ca {Ca} order {order}: {exc}", flush=True)
+                    continue
+                print(f"{law} C={C} Ca={Ca:g} order {order}: tau_W^y {row['tau_W_y']:+.5f}, "
+                      f"tau_min {row['tau_min']:+.5f}, rate {row['rate_G']:+.4f} G "
+                      f"({row['stability_seconds']:.0f} s)", flush=True)
+                write([row], args.parquet, True, key=("law", "C", "Ca", "order"))
+
+
+if __name__ == "__main__":
+    main()
