@@ -31,9 +31,10 @@ from capscale.solver.newton import node_spacing
 from capscale.solver.stability import leading_modes
 
 
-def rate_row(law, C, Ca, order, tip, k=2, initial=None) -> tuple[dict, object]:
-    """The row of one case at one order, and its state (the next order's start)."""
-    res = f"{order},1,{tip:g}"
+def solved_spectrum(law, C, Ca, res, k, initial=None):
+    """The steady state on the mesh ``res``, its k rightmost octant eigenpairs, its
+    measurements, its smallest node spacing and the seconds of the solve and of the
+    eigen solve.  RuntimeError when the state does not converge."""
     t0 = time.perf_counter()
     st = capscale.solve(law, C, Ca, resolution=res, initial=initial)
     if not st.converged:
@@ -41,9 +42,15 @@ def rate_row(law, C, Ca, order, tip, k=2, initial=None) -> tuple[dict, object]:
     t1 = time.perf_counter()
     modes = leading_modes(st, k=k)
     t2 = time.perf_counter()
-    m = measure(st)
+    return st, modes, measure(st), node_spacing(st.mesh, np.asarray(st.x, float)), t1 - t0, t2 - t1
+
+
+def rate_row(law, C, Ca, order, tip, k=2, initial=None) -> tuple[dict, object]:
+    """The row of one case at one order, and its state (the next order's start)."""
+    res = f"{order},1,{tip:g}"
+    st, modes, m, h, solve_seconds, stability_seconds = solved_spectrum(law, C, Ca, res, k,
+                                                                        initial)
     x = np.asarray(st.x, dtype=float)
-    h = node_spacing(st.mesh, x)
     sigma = float(modes.eigenvalues[0].real)
     tau = float(m.tau_min)
     # |tau| k / 4 = sigma  ->  k = 4 sigma / |tau|, wavelength 2 pi / k
@@ -54,8 +61,8 @@ def rate_row(law, C, Ca, order, tip, k=2, initial=None) -> tuple[dict, object]:
                 rate_imag=float(modes.eigenvalues[0].imag),
                 eigen_residual=float(modes.residuals[0]), wavelength=wavelength,
                 wavelength_over_h=wavelength / h, products=int(modes.matvecs),
-                residual=float(st.residual), solve_seconds=t1 - t0,
-                stability_seconds=t2 - t1, version=capscale.__version__), st
+                residual=float(st.residual), solve_seconds=solve_seconds,
+                stability_seconds=stability_seconds, version=capscale.__version__), st
 
 
 def main():

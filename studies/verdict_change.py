@@ -23,16 +23,13 @@ The table is merged by (law, C, Ca, order); runs of different orders may write
 to it at once.
 """
 import argparse
-import time
 
 import numpy as np
-from convergence_study import write   # studies/ is on the path as a script
+from compressed_rate import solved_spectrum   # studies/ is on the path as a script
+from convergence_study import write
 
 import capscale
-from capscale.analysis.measure import measure
 from capscale.dataset import data_dir, load_table, select_branch
-from capscale.solver.newton import node_spacing
-from capscale.solver.stability import leading_modes
 
 
 def nearest_state(law, C, Ca) -> str:
@@ -51,25 +48,19 @@ def verdict_row(law, C, Ca, order, k=4) -> dict:
     res = list(start.resolution.as_tuple())
     res[0] = order
     res = ",".join(f"{v:g}" for v in res)
-    t0 = time.perf_counter()
-    st = capscale.solve(law, C, Ca, resolution=res, initial=start)
-    if not st.converged:
-        raise RuntimeError(f"{law} C={C} Ca={Ca} at {res}: {st.reason}")
-    t1 = time.perf_counter()
-    modes = leading_modes(st, k=k)
-    t2 = time.perf_counter()
-    m = measure(st)
+    st, modes, m, h, solve_seconds, stability_seconds = solved_spectrum(law, C, Ca, res, k,
+                                                                        start)
     x = np.asarray(st.x, dtype=float)
     lam = modes.eigenvalues[0]
     return dict(law=st.law, C=st.C, Ca=st.Ca, order=order, resolution=res,
                 start=start_file,
-                nodes=int(x.shape[0]), node_spacing=node_spacing(st.mesh, x),
+                nodes=int(x.shape[0]), node_spacing=h,
                 tau_W_y=float(m.tau_W_y), tau_min=float(m.tau_min), Lc=float(m.Lc),
                 rate=float(lam.real), rate_G=float(lam.real) / Ca, rate_imag=float(lam.imag),
                 eigenvalues_re=[float(v.real) for v in modes.eigenvalues],
                 eigen_residual=float(modes.residuals[0]), products=int(modes.matvecs),
-                residual=float(st.residual), solve_seconds=t1 - t0,
-                stability_seconds=t2 - t1, version=capscale.__version__)
+                residual=float(st.residual), solve_seconds=solve_seconds,
+                stability_seconds=stability_seconds, version=capscale.__version__)
 
 
 def main():
