@@ -334,7 +334,7 @@ compressed-rate: $(STAMP)
 ## verdict-change: where a branch turns stable, on two meshes: C = 0.1 either side of
 ## tau_W^y = 0 (Ca 0.375-0.5) at orders 10 and 12 on the dataset's tip rings and rim strips,
 ## and C = 0 at Ca 0.55 and 0.6 likewise (studies/verdict_change.py ->
-## data/verdict_change.parquet; about 2 h on one core, -j2 runs the two orders at once)
+## data/verdict_change.parquet; about 3 h on one core, -j2 runs the two orders at once)
 VERDICT_C01 := skalak:0.1:0.375,0.3775,0.38,0.385,0.4,0.5
 VERDICT_C0 := skalak:0:0.55,0.6
 verdict-change: verdict-change-10 verdict-change-12
