@@ -4,10 +4,12 @@ On the branches whose lowest states are compressed at the top point
 (tau_W^y < 0), the stability table (make stability) turns from growing to
 decaying between the last compressed dataset state and the first tensed one.
 If the growing mode is the compressed membrane's own (rate ~ |tau| k / (4 mu),
-cut off at the mesh scale: studies/compressed_rate.py), the turn must sit where
-the most compressive tension tau_min crosses zero, on every mesh: on the
-compressed side the rate rises as the mesh is refined, on the tensed side the
-decay rate is a property of the shape and the two meshes agree.
+cut off at the mesh scale: studies/compressed_rate.py), the rate rises on the
+compressed side as the mesh is refined, while on the tensed side the decay rate
+is a property of the shape and the two meshes agree.  Measured (book/dynamics.md):
+on each mesh the compressed states' rates are one line, s |tau_min| - b, with
+s ~ 1/h and b the same on both meshes, so the turn sits at a small compression
+b/s ~ h, which goes to tau_min = 0 as the mesh is refined.
 
 Each case is ``law:C:Ca1,Ca2,...``.  Each state is solved from the dataset
 state of the branch nearest in Ca, on that state's mesh with its polynomial
