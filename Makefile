@@ -8,7 +8,7 @@ DATA_ABS := $(abspath $(DATA))
 export CAPSCALE_DATA := $(DATA_ABS)
 STAMP   := $(VENV)/.installed
 
-.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-hard edge-curvature convergence-orders convergence-tip reach-table branch-ends branch-end-c05 branch-end-c05-sweep branch-end-c05-fine slack-onset slack-onset-fine tip-spectrum mesh-options quadrature startup folds stability whole-surface compressed-rate verdict-change verdict-change-10 verdict-change-12 figures book clean
+.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-hard edge-curvature convergence-orders convergence-tip reach-table branch-ends branch-end-c05 branch-end-c05-sweep branch-end-c05-fine slack-onset slack-onset-fine tip-spectrum mesh-options quadrature startup folds stability whole-surface compressed-rate verdict-change verdict-change-8 verdict-change-10 verdict-change-12 verdict-change-14 figures book clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -331,19 +331,26 @@ compressed-rate: $(STAMP)
 	NUMBA_NUM_THREADS=1 $(BIN)/python studies/compressed_rate.py --cases $(COMPRESSED_CASES) \
 	    --orders 6 8 10 12 14 --parquet $(DATA)/compressed_rate.parquet
 
-## verdict-change: where a branch turns stable, on two meshes: C = 0.1 either side of
-## tau_W^y = 0 (Ca 0.375-0.5) at orders 10 and 12 on the dataset's tip rings and rim strips,
-## and C = 0 at Ca 0.55 and 0.6 likewise (studies/verdict_change.py ->
-## data/verdict_change.parquet; about 3 h on one core, -j2 runs the two orders at once)
+## verdict-change: where a branch turns stable, on four meshes: C = 0.1 either side of
+## tau_W^y = 0 (Ca 0.375-0.5) and C = 0 (Ca 0.54-0.6) on the dataset's tip rings and rim
+## strips at polynomial orders 8, 10 (the dataset's) and 12, and C = 0.1 at order 14
+## (studies/verdict_change.py -> data/verdict_change.parquet; about 6 h on one core,
+## -j2 runs two orders at once)
 VERDICT_C01 := skalak:0.1:0.375,0.3775,0.38,0.385,0.4,0.5
-VERDICT_C0 := skalak:0:0.55,0.6
-verdict-change: verdict-change-10 verdict-change-12
+VERDICT_C01_FINE := skalak:0.1:0.375,0.3775,0.38,0.385,0.4
+VERDICT_C0 := skalak:0:0.54,0.55,0.56,0.565,0.6
+VERDICT_C0_FINE := skalak:0:0.55,0.6
+VERDICT := NUMBA_NUM_THREADS=1 $(BIN)/python studies/verdict_change.py \
+    --parquet $(DATA)/verdict_change.parquet
+verdict-change: verdict-change-8 verdict-change-10 verdict-change-12 verdict-change-14
+verdict-change-8: $(STAMP)
+	$(VERDICT) --cases $(VERDICT_C01) $(VERDICT_C0) --orders 8
 verdict-change-10: $(STAMP)
-	NUMBA_NUM_THREADS=1 $(BIN)/python studies/verdict_change.py --cases $(VERDICT_C01) \
-	    $(VERDICT_C0) --orders 10 --parquet $(DATA)/verdict_change.parquet
+	$(VERDICT) --cases $(VERDICT_C01) $(VERDICT_C0) --orders 10
 verdict-change-12: $(STAMP)
-	NUMBA_NUM_THREADS=1 $(BIN)/python studies/verdict_change.py --cases $(VERDICT_C01) \
-	    $(VERDICT_C0) --orders 12 --parquet $(DATA)/verdict_change.parquet
+	$(VERDICT) --cases $(VERDICT_C01) $(VERDICT_C0_FINE) --orders 12
+verdict-change-14: $(STAMP)
+	$(VERDICT) --cases $(VERDICT_C01_FINE) --orders 14
 
 ## stability: the rightmost octant-symmetric eigenvalues of every STABILITY_EVERY-th state
 ## of each branch (and its last) -> data/stability.parquet (resumable), modes as VTK in

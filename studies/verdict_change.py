@@ -1,4 +1,4 @@
-"""Where a branch changes stability, on two meshes: either side of tau_W^y = 0.
+"""Where a branch changes stability, on several meshes: either side of tau_W^y = 0.
 
 On the branches whose lowest states are compressed at the top point
 (tau_W^y < 0), the stability table (make stability) turns from growing to
@@ -6,23 +6,27 @@ decaying between the last compressed dataset state and the first tensed one.
 If the growing mode is the compressed membrane's own (rate ~ |tau| k / (4 mu),
 cut off at the mesh scale: studies/compressed_rate.py), the rate rises on the
 compressed side as the mesh is refined, while on the tensed side the decay rate
-is a property of the shape and the two meshes agree.  Measured (book/dynamics.md):
-on each mesh the compressed states' rates are one line, s |tau_min| - b, with
-s ~ 1/h and b the same on both meshes, so the turn sits at a small compression
-b/s ~ h, which goes to tau_min = 0 as the mesh is refined.
+is a property of the shape and the meshes agree.  Measured (book/dynamics.md),
+on orders 8 to 14: on each mesh the eigenvalues of the compressed states' mesh
+mode (analysis/wrinkle.py) are one line, s |tau_min| - b, with 4 s h_top = 2.04
+(h_top the node spacing at the top point) and b the branch's, so the turn sits
+at a small compression b/s ~ h_top, which goes to tau_min = 0 as the mesh is
+refined.
 
 Each case is ``law:C:Ca1,Ca2,...``.  Each state is solved from the dataset
 state of the branch nearest in Ca, on that state's mesh with its polynomial
 order replaced by each of ``--orders`` (the tip rings and rim strips kept).
 A row holds the rightmost octant eigenvalue (k of them computed), tau_W^y,
-tau_min, the smallest node spacing and the work.
+tau_min, the smallest node spacing (at the tip), the node spacing at the top
+point (where the compressed membrane wrinkles) and the work.
 
     NUMBA_NUM_THREADS=1 python studies/verdict_change.py \\
-        --cases skalak:0.1:0.375,0.3775,0.38,0.385,0.4,0.5 --orders 10 12 \\
+        --cases skalak:0.1:0.375,0.3775,0.38,0.385,0.4,0.5 --orders 8 10 12 14 \\
         --parquet data/verdict_change.parquet
 
 The table is merged by (law, C, Ca, order); runs of different orders may write
-to it at once.
+to it at once.  ``--backfill`` adds the top point's node spacing to rows that
+lack it, by solving their states again (seconds to minutes each; no eigen solve).
 """
 import argparse
 
@@ -43,20 +47,34 @@ def nearest_state(law, C, Ca) -> str:
     return b.loc[(b["Ca"] - Ca).abs().idxmin(), "file"]
 
 
-def verdict_row(law, C, Ca, order, k=4) -> dict:
-    """The row of one state at one order."""
+def top_spacing(x) -> float:
+    """The distance from the top point (the node of largest y) to its nearest
+    neighbour: the node spacing where a compressed top wrinkles."""
+    x = np.asarray(x, dtype=float)
+    d = np.linalg.norm(x - x[np.argmax(x[:, 1])], axis=1)
+    return float(np.sort(d)[1])
+
+
+def study_mesh(law, C, Ca, order):
+    """The start (the dataset state nearest in Ca), its file and the resolution
+    string of its mesh at the polynomial order ``order``."""
     start_file = nearest_state(law, C, Ca)
     start = capscale.load(data_dir() / "states" / start_file)
     res = list(start.resolution.as_tuple())
     res[0] = order
-    res = ",".join(f"{v:g}" for v in res)
+    return start, start_file, ",".join(f"{v:g}" for v in res)
+
+
+def verdict_row(law, C, Ca, order, k=4) -> dict:
+    """The row of one state at one order."""
+    start, start_file, res = study_mesh(law, C, Ca, order)
     st, modes, m, h, solve_seconds, stability_seconds = solved_spectrum(law, C, Ca, res, k,
                                                                         start)
     x = np.asarray(st.x, dtype=float)
     lam = modes.eigenvalues[0]
     return dict(law=st.law, C=st.C, Ca=st.Ca, order=order, resolution=res,
                 start=start_file,
-                nodes=int(x.shape[0]), node_spacing=h,
+                nodes=int(x.shape[0]), node_spacing=h, top_spacing=top_spacing(x),
                 tau_W_y=float(m.tau_W_y), tau_min=float(m.tau_min), Lc=float(m.Lc),
                 rate=float(lam.real), rate_G=float(lam.real) / Ca, rate_imag=float(lam.imag),
                 eigenvalues_re=[float(v.real) for v in modes.eigenvalues],
@@ -65,14 +83,38 @@ def verdict_row(law, C, Ca, order, k=4) -> dict:
                 stability_seconds=stability_seconds, version=capscale.__version__)
 
 
+def backfill(path):
+    """Add top_spacing to the rows of the table that lack it, from their states
+    solved again as verdict_row solves them (each row merged back on its own)."""
+    import pandas as pd
+
+    V = pd.read_parquet(path)
+    if "top_spacing" not in V:
+        V["top_spacing"] = np.nan
+    for _, r in V[V["top_spacing"].isna()].iterrows():
+        start, _, res = study_mesh(r.law, r.C, r.Ca, int(r.order))
+        assert res == r.resolution, (res, r.resolution)
+        st = capscale.solve(r.law, r.C, r.Ca, resolution=res, initial=start)
+        if not st.converged:
+            raise RuntimeError(f"{r.law} C={r.C} Ca={r.Ca} at {res}: {st.reason}")
+        r["top_spacing"] = top_spacing(st.x)
+        print(f"{r.law} C={r.C} Ca={r.Ca:g} order {r.order}: top spacing "
+              f"{r.top_spacing:.5f}", flush=True)
+        write([r.to_dict()], path, True, key=("law", "C", "Ca", "order"))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--cases", nargs="+", required=True,
+    ap.add_argument("--cases", nargs="+", default=[],
                     help="law:C:Ca1,Ca2,..., e.g. skalak:0.1:0.375,0.4")
     ap.add_argument("--orders", nargs="+", type=int, default=[10, 12])
     ap.add_argument("--k", type=int, default=4)
     ap.add_argument("--parquet", required=True)
+    ap.add_argument("--backfill", action="store_true",
+                    help="add the top point's node spacing to the rows that lack it")
     args = ap.parse_args()
+    if args.backfill:
+        backfill(args.parquet)
     for case in args.cases:
         law, C, Cas = case.split(":")
         for Ca in (float(v) for v in Cas.split(",")):

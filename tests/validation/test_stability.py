@@ -148,46 +148,60 @@ def test_compressed_states_grow_at_the_mesh_scale():
 
 def test_verdict_changes_where_the_top_goes_into_tension_as_the_mesh_is_refined():
     """data/verdict_change.parquet (make verdict-change): states either side of
-    tau_W^y = 0 on C = 0.1 and C = 0, on the dataset's meshes (order 10) and at order 12.
-    A tensed state (tau_min > 0) decays, at the same rate on both meshes (to 1 %: the
-    rate is the shape's), and every growing state is compressed.  Along each mesh the
-    rightmost eigenvalues of the compressed C = 0.1 states lie on one line in |tau_min|,
-    sigma = s (|tau_min| - tau_c), within 5 % of the largest: the state grows beyond a
-    threshold tau_c > 0, the slope s is a wavenumber k = 4 s in proportion to 1/h (k h
-    the same on both meshes to 15 %), and tau_c is smaller on the finer mesh, so the
-    change of verdict moves towards tau_min = 0 as the mesh is refined.  On a compressed
-    state the finer mesh is the less stable.  The rows at the dataset's own states and
-    meshes are those of data/stability.parquet (to 1e-5 Gs/(mu a))."""
+    tau_W^y = 0 on C = 0.1 and C = 0, on the dataset's meshes with the polynomial
+    order set to 8, 10 (the dataset's), 12 and beyond.  A tensed state (tau_min > 0)
+    decays, at the same rate on every mesh (to 1 %: the rate is the shape's), and
+    every growing state is compressed.  A compressed state has a mode of the mesh
+    (the largest eigenvalue that the other meshes do not have: analysis/wrinkle.py),
+    which grows the faster the finer the mesh.  Along each mesh its eigenvalues at
+    a branch's compressed states lie on one line in |tau_min|, sigma = s |tau_min| - b, within
+    5 % of the largest: a state grows beyond a threshold tau_c = b / s > 0.  Read
+    as the flat membrane's |tau| k / (4 mu), the slope is a wavenumber k = 4 s in
+    proportion to 1 / h_top, the node spacing at the top point (k h_top the same on
+    every mesh and branch to 5 %), while b is the branch's (the same on every mesh
+    to 5 %): the change of verdict sits at a compression in proportion to the node
+    spacing, which vanishes as the mesh is refined.  The rows at the dataset's own states
+    and meshes are those of data/stability.parquet (to 1e-5 Gs/(mu a))."""
     import pandas as pd
 
+    from capscale.analysis.wrinkle import mesh_mode_rates
     from capscale.dataset import data_dir
 
     V = pd.read_parquet(data_dir() / "verdict_change.parquet")
     assert len(V) and V["version"].notna().all() and (V["rate_imag"] == 0).all()
+    assert V["top_spacing"].notna().all()
     tensed = V[V["tau_min"] > 0]
     assert len(tensed) and (tensed["rate"] < 0).all(), tensed[["C", "Ca", "order", "rate"]]
     assert (V.loc[V["rate"] > 0, "tau_min"] < 0).all()
-    assert set(V.loc[V["C"] == 0.1, "order"]) == {10, 12}
-    for C, g in V.groupby("C"):      # the states computed on both meshes
-        if g["order"].nunique() < 2:
+    assert {8, 10, 12, 14} <= set(V.loc[V["C"] == 0.1, "order"])
+    # the mesh's own mode: the rightmost eigenvalue, or (where a smooth mode of the
+    # shape lies to its right, as at C = 0, Ca 0.56 on order 8) the largest not shared
+    V["wave"] = mesh_mode_rates(V)
+    for (C, Ca), g in V.sort_values("order").groupby(["C", "Ca"]):
+        if len(g) < 2:
             continue
-        two = g.pivot(index="Ca", columns="order", values=["rate", "tau_min"]).dropna()
-        for Ca, r in two.iterrows():
-            lo, hi = r["rate"][10], r["rate"][12]
-            if r["tau_min"][10] < 0:
-                assert hi > lo, (C, Ca, lo, hi)
-            else:
-                assert hi == pytest.approx(lo, rel=0.01), (C, Ca, lo, hi)
-    fit = {}
-    for order, g in V[(V["C"] == 0.1) & (V["tau_min"] < 0)].groupby("order"):
-        assert len(g) >= 3 and (g["rate"] > 0).any(), order
-        x, y = g["tau_min"].abs().to_numpy(), g["rate"].to_numpy()
+        if g["tau_min"].iloc[0] < 0:     # finer mesh, faster growth of the mesh's mode
+            assert np.all(np.diff(g["wave"]) > 0), (C, Ca, g[["order", "wave"]])
+        else:
+            assert np.allclose(g["rate"], g["rate"].iloc[0], rtol=0.01), (C, Ca, g["rate"])
+    compressed = V[V["tau_min"] < 0].dropna(subset=["wave"])
+    assert (compressed["wave"] <= compressed["rate"]).all()
+    growing = compressed[compressed["rate"] > 0]
+    assert len(growing) and (growing["wave"] == growing["rate"]).all()
+    fit = []
+    for (C, order), g in compressed.groupby(["C", "order"]):
+        if len(g) < 3:
+            continue
+        x, y = g["tau_min"].abs().to_numpy(), g["wave"].to_numpy()
         s_, c_ = np.polyfit(x, y, 1)
-        assert s_ > 0 and c_ < 0, (order, s_, c_)
-        assert np.abs(y - (s_ * x + c_)).max() < 0.05 * np.abs(y).max(), (order, y, s_ * x + c_)
-        fit[order] = (4 * s_ * g["node_spacing"].median(), -c_ / s_)
-    (kh10, tc10), (kh12, tc12) = fit[10], fit[12]
-    assert abs(kh12 / kh10 - 1) < 0.15 and 0 < tc12 < tc10, fit
+        assert s_ > 0 and c_ < 0, (C, order, s_, c_)
+        assert np.abs(y - (s_ * x + c_)).max() < 0.05 * np.abs(y).max(), (C, order, y)
+        fit.append((C, order, 4 * s_ * g["top_spacing"].median(), -c_, -c_ / s_))
+    fit = pd.DataFrame(fit, columns=["C", "order", "kh", "b", "tc"])
+    assert (fit["C"] == 0.1).sum() >= 4 and fit["C"].nunique() >= 2, fit
+    assert fit["kh"].max() / fit["kh"].min() < 1.05, fit    # one wave on every mesh and branch
+    for _, f in fit.sort_values("order").groupby("C"):      # the branch's own b, so tau_c ~ h
+        assert f["b"].max() / f["b"].min() < 1.05 and np.all(np.diff(f["tc"]) < 0), f
     S = pd.read_parquet(data_dir() / "stability.parquet")
     same = V.merge(S[["law", "C", "Ca", "rightmost_re"]], on=["law", "C", "Ca"])
     own = [f.endswith(f"Ca_{Ca:.5f}.npz") for f, Ca in zip(same["start"], same["Ca"], strict=True)]
@@ -210,6 +224,7 @@ def test_verdict_change_table_is_the_solvers():
     r = V.loc[(V["solve_seconds"] + V["stability_seconds"]).idxmin()]
     row = import_study("verdict_change").verdict_row(r.law, r.C, r.Ca, int(r.order))
     assert row["nodes"] == r.nodes and row["resolution"] == r.resolution
+    assert np.isclose(row["top_spacing"], r.top_spacing, rtol=1e-6)
     assert np.isclose(row["rate"], r.rate, rtol=1e-5) and np.isclose(row["tau_min"], r.tau_min)
 
 

@@ -1,0 +1,42 @@
+"""The compressed membrane's grid-scale mode, told apart from the shape's modes.
+
+A bending-free membrane under compression tau < 0 has a mode that grows like the
+flat membrane's |tau| k / (4 mu), with k set by the mesh (k h ~ 2 at the top
+point; book/dynamics.md).  Its eigenvalue moves with the mesh; the eigenvalues
+of the smooth shape modes do not.  When a state's spectrum is computed on
+several meshes, the mesh's mode on one of them is therefore the largest of its
+eigenvalues that none of the other meshes has.
+"""
+import numpy as np
+import pandas as pd
+
+SHARED = 1e-4
+"""Two eigenvalues (Gs/(mu a)) within this of each other are the same mode of
+the shape.  Measured in data/verdict_change.parquet: at a tensed state, where
+every computed mode is the shape's, the meshes agree to 2e-5 or better, while
+the mesh's mode moves by 4e-3 or more from one order to the next; a smooth mode
+and the mesh's may still come within 1e-3 of each other (C = 0, Ca = 0.565)."""
+
+
+def mesh_mode_rate(eigenvalues, others, shared: float = SHARED) -> float:
+    """The largest of ``eigenvalues`` (real parts) within ``shared`` of none of
+    the eigenvalues of the other meshes (``others``: a list of arrays); NaN if
+    every one is shared."""
+    other = np.concatenate([np.asarray(o, dtype=float) for o in others])
+    own = [v for v in np.sort(np.asarray(eigenvalues, dtype=float))[::-1]
+           if not np.any(np.abs(other - v) <= shared)]
+    return float(own[0]) if own else np.nan
+
+
+def mesh_mode_rates(table: pd.DataFrame, shared: float = SHARED) -> pd.Series:
+    """For each row of a table of spectra (columns law, C, Ca, order and
+    eigenvalues_re, the rightmost few), the rate of the mesh's own mode: NaN
+    where the state is computed on only one mesh, or where every eigenvalue
+    is shared with another mesh."""
+    out = pd.Series(np.nan, index=table.index, name="mesh_mode_rate")
+    for _, g in table.groupby(["law", "C", "Ca"]):
+        for i in g.index:
+            others = [g.at[j, "eigenvalues_re"] for j in g.index if j != i]
+            if others:
+                out[i] = mesh_mode_rate(g.at[i, "eigenvalues_re"], others, shared)
+    return out

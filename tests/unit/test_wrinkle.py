@@ -1,0 +1,22 @@
+"""analysis/wrinkle.py: the mesh's mode told apart from the shape's modes."""
+import numpy as np
+import pandas as pd
+
+from capscale.analysis.wrinkle import mesh_mode_rate, mesh_mode_rates
+
+
+def test_the_mesh_mode_is_the_largest_eigenvalue_no_other_mesh_has():
+    shape = [-0.0517, -0.0725]                      # the same on both meshes
+    coarse = [shape[0], -0.0645, shape[1]]          # its own mode second
+    fine = [-0.0368, shape[0] + 2e-6, shape[1]]     # its own mode rightmost
+    assert mesh_mode_rate(coarse, [fine]) == -0.0645
+    assert mesh_mode_rate(fine, [coarse]) == -0.0368
+    assert np.isnan(mesh_mode_rate(shape, [shape]))
+
+
+def test_rates_of_a_table_need_a_second_mesh():
+    T = pd.DataFrame(dict(law="skalak", C=[0.1, 0.1, 0.1], Ca=[0.38, 0.38, 0.4],
+                          order=[8, 10, 8],
+                          eigenvalues_re=[[-0.036, -0.1], [0.0017, -0.1], [-0.14, -0.2]]))
+    r = mesh_mode_rates(T)
+    assert r.tolist()[:2] == [-0.036, 0.0017] and np.isnan(r.iloc[2])
