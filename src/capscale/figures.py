@@ -976,8 +976,12 @@ def figure22(table, data=None):
     else:
         S = S.assign(Lc=np.nan)
     fig, axs = plt.subplots(1, 2, figsize=(11, 4.2))
+    # the branches of no figure of the paper (C = 0.25 ... 1000): small markers, coloured by C
+    others = sorted(b for b in S.groupby(["law", "C"]).groups if b not in STYLE)
+    shades = dict(zip(others, plt.cm.viridis(np.linspace(0.0, 0.9, max(len(others), 1))),
+                      strict=False))
     for (law, C), g in S.groupby(["law", "C"], sort=True):
-        st = STYLE.get((law, C), dict(color="0.4", marker="."))
+        st = STYLE.get((law, C), dict(color=shades.get((law, C), "0.4"), marker="."))
         g = g.sort_values("Ca")
         for older, h in g.groupby("older"):
             kw = dict(color=st["color"], marker=st["marker"], ms=5,
@@ -992,11 +996,14 @@ def figure22(table, data=None):
                             label="growing (rate shown)")
     axs[0].axhline(0.0, color="0.5", lw=0.8)
     axs[0].set_xscale("log")
+    # linear within +-0.1 G, logarithmic beyond: the compressed C <= 0 states grow at ~100 G
+    axs[0].set_yscale("symlog", linthresh=0.1)
+    axs[0].set_ylim(top=max(1.0, 3 * S["growth_rate_G"].max()))
     axs[0].set_xlabel("Ca")
     axs[0].set_ylabel("growth rate of the least stable mode / G")
     axs[0].set_title("(a) below 0: stable within the octant symmetry", fontsize=10)
     _plain_log_ticks(axs[0], "x")
-    axs[0].legend(fontsize=7.5, frameon=False)
+    axs[0].legend(fontsize=7, frameon=False, ncol=2 if others else 1, loc="center left")
     axs[1].set_xscale("log")
     axs[1].set_yscale("log")
     axs[1].set_xlabel("$L_c$")

@@ -234,7 +234,8 @@ def test_committed_stability_table_is_the_solvers_on_the_dataset():
     1e-6 against the row's largest eigenvalue), and the quickest row recomputed
     gives the same eigenvalues to 1e-6.
     Along C = 1 the least stable mode relaxes ever more slowly as the capsule
-    lengthens, and no state of it is unstable (what book/dynamics.md says)."""
+    lengthens, and no state of it is unstable; on the hard branches (C >= 30) its
+    rate in units of Gs/(mu a) is one curve of L_c (what book/dynamics.md says)."""
     import pandas as pd
 
     from capscale.dataset import data_dir, data_file, select_branch
@@ -267,6 +268,13 @@ def test_committed_stability_table_is_the_solvers_on_the_dataset():
     tensed, compressed = m[m["tau_min"] > 0], m[m["tau_W_y"] < 0]
     assert tensed["stable"].all(), tensed.loc[~tensed["stable"], ["branch", "Ca"]]
     assert (compressed["growth_rate_G"] > 0).all(), compressed[["branch", "Ca"]]
+    # the hard capsules (C >= 30, nearly area-incompressible) relax at a rate set by the
+    # shear modulus alone: in units of Gs/(mu a) one function of L_c for every C (a power
+    # law through all their rows leaves at most 5 %; C = 10 is still 13 % off it)
+    hard = m[(m["law"] == "skalak") & (m["C"] >= 30)].merge(steady[["law", "C", "Ca", "Lc"]])
+    assert hard["C"].nunique() >= 3 and len(hard) >= 6, hard
+    x, y = np.log(hard["Lc"]), np.log(-hard["growth_rate_G"] * hard["Ca"])
+    assert np.abs(y - np.polyval(np.polyfit(x, y, 1), x)).max() < np.log(1.05), hard
     r = S.loc[S["seconds"].idxmin()]
     sigma = None if np.isnan(r.sigma) else float(r.sigma)
     row = stability_row(states / r.file, k=int(r.k), sigma=sigma, method=r.method)
