@@ -164,7 +164,7 @@ def test_verdict_changes_where_the_top_goes_into_tension_as_the_mesh_is_refined(
     and meshes are those of data/stability.parquet (to 1e-5 Gs/(mu a))."""
     import pandas as pd
 
-    from capscale.analysis.wrinkle import mesh_mode_rates
+    from capscale.analysis.wrinkle import mesh_mode_lines, mesh_mode_rates
     from capscale.dataset import data_dir
 
     V = pd.read_parquet(data_dir() / "verdict_change.parquet")
@@ -188,20 +188,13 @@ def test_verdict_changes_where_the_top_goes_into_tension_as_the_mesh_is_refined(
     assert (compressed["wave"] <= compressed["rate"]).all()
     growing = compressed[compressed["rate"] > 0]
     assert len(growing) and (growing["wave"] == growing["rate"]).all()
-    fit = []
-    for (C, order), g in compressed.groupby(["C", "order"]):
-        if len(g) < 3:
-            continue
-        x, y = g["tau_min"].abs().to_numpy(), g["wave"].to_numpy()
-        s_, c_ = np.polyfit(x, y, 1)
-        assert s_ > 0 and c_ < 0, (C, order, s_, c_)
-        assert np.abs(y - (s_ * x + c_)).max() < 0.05 * np.abs(y).max(), (C, order, y)
-        fit.append((C, order, 4 * s_ * g["top_spacing"].median(), -c_, -c_ / s_))
-    fit = pd.DataFrame(fit, columns=["C", "order", "kh", "b", "tc"])
+    fit = mesh_mode_lines(V)
+    assert (fit["s"] > 0).all() and (fit["b"] > 0).all(), fit
+    assert (fit["departure"] < 0.05 * fit["largest"]).all(), fit
     assert (fit["C"] == 0.1).sum() >= 4 and fit["C"].nunique() >= 2, fit
     assert fit["kh"].max() / fit["kh"].min() < 1.05, fit    # one wave on every mesh and branch
     for _, f in fit.sort_values("order").groupby("C"):      # the branch's own b, so tau_c ~ h
-        assert f["b"].max() / f["b"].min() < 1.05 and np.all(np.diff(f["tc"]) < 0), f
+        assert f["b"].max() / f["b"].min() < 1.05 and np.all(np.diff(f["tau_c"]) < 0), f
     S = pd.read_parquet(data_dir() / "stability.parquet")
     same = V.merge(S[["law", "C", "Ca", "rightmost_re"]], on=["law", "C", "Ca"])
     own = [f.endswith(f"Ca_{Ca:.5f}.npz") for f, Ca in zip(same["start"], same["Ca"], strict=True)]

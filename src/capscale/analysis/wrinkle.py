@@ -40,3 +40,26 @@ def mesh_mode_rates(table: pd.DataFrame, shared: float = SHARED) -> pd.Series:
             if others:
                 out[i] = mesh_mode_rate(g.at[i, "eigenvalues_re"], others, shared)
     return out
+
+
+def mesh_mode_lines(table: pd.DataFrame, min_states: int = 3) -> pd.DataFrame:
+    """The line sigma = s |tau_min| - b through the mesh's mode at the compressed
+    states (tau_min < 0) of each (C, order) with at least ``min_states`` of them
+    (least squares), read as the flat membrane's |tau| k / (4 mu): k = 4 s, the
+    threshold tau_c = b / s, and both against h_top, the median node spacing at
+    the top point (column top_spacing).  ``departure`` is the largest distance
+    of a state from its line, ``largest`` the largest |sigma| it fits."""
+    T = table.assign(wave=mesh_mode_rates(table))
+    rows = []
+    compressed = T[T["tau_min"] < 0].dropna(subset=["wave"])
+    for (law, C, order), g in compressed.groupby(["law", "C", "order"]):
+        if len(g) < min_states:
+            continue
+        x, y = g["tau_min"].abs().to_numpy(), g["wave"].to_numpy()
+        s, c = np.polyfit(x, y, 1)
+        h = float(g["top_spacing"].median())
+        rows.append(dict(law=law, C=C, order=order, states=len(g), h_top=h, s=s, b=-c, k=4 * s,
+                         kh=4 * s * h, tau_c=-c / s, tau_c_h=-c / s / h,
+                         departure=float(np.abs(y - (s * x + c)).max()),
+                         largest=float(np.abs(y).max())))
+    return pd.DataFrame(rows)
