@@ -8,7 +8,7 @@ DATA_ABS := $(abspath $(DATA))
 export CAPSCALE_DATA := $(DATA_ABS)
 STAMP   := $(VENV)/.installed
 
-.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-hard edge-curvature convergence-orders convergence-tip reach-table branch-ends branch-end-c05 branch-end-c05-sweep branch-end-c05-fine slack-onset slack-onset-fine tip-spectrum mesh-options quadrature startup folds stability whole-surface compressed-rate verdict-change verdict-change-8 verdict-change-10 verdict-change-12 verdict-change-14 figures book clean
+.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-hard edge-curvature convergence-orders convergence-tip reach-table branch-ends branch-end-c05 branch-end-c05-sweep branch-end-c05-fine slack-onset slack-onset-fine tip-spectrum mesh-options quadrature startup folds stability whole-surface compressed-rate verdict-change verdict-change-8 verdict-change-10 verdict-change-12 verdict-change-14 verdict-change-h figures book clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -335,14 +335,18 @@ compressed-rate: $(STAMP)
 ## tau_W^y = 0 (Ca 0.375-0.5) and C = 0 (Ca 0.54-0.6) on the dataset's tip rings and rim
 ## strips at polynomial orders 8, 10 (the dataset's) and 12, and C = 0.1 at order 14
 ## (studies/verdict_change.py -> data/verdict_change.parquet; about 6 h on one core,
-## -j2 runs two orders at once)
+## -j2 runs two orders at once); verdict-change-h: C = 0.1 at orders 8 and 10 on
+## 2 x 2 elements a quarter face, those at the top point graded to a third (or half)
+## the width, the tip clustered 16 (8) times: the spacing at the top apart from the order
+## (about 1.5 h)
 VERDICT_C01 := skalak:0.1:0.375,0.3775,0.38,0.385,0.4,0.5
 VERDICT_C01_FINE := skalak:0.1:0.375,0.3775,0.38,0.385,0.4
 VERDICT_C0 := skalak:0:0.54,0.55,0.56,0.565,0.6
 VERDICT_C0_FINE := skalak:0:0.55,0.6
 VERDICT := NUMBA_NUM_THREADS=1 $(BIN)/python studies/verdict_change.py \
     --parquet $(DATA)/verdict_change.parquet
-verdict-change: verdict-change-8 verdict-change-10 verdict-change-12 verdict-change-14
+verdict-change: verdict-change-8 verdict-change-10 verdict-change-12 verdict-change-14 \
+    verdict-change-h
 verdict-change-8: $(STAMP)
 	$(VERDICT) --cases $(VERDICT_C01) $(VERDICT_C0) --orders 8
 verdict-change-10: $(STAMP)
@@ -351,6 +355,9 @@ verdict-change-12: $(STAMP)
 	$(VERDICT) --cases $(VERDICT_C01) $(VERDICT_C0_FINE) --orders 12
 verdict-change-14: $(STAMP)
 	$(VERDICT) --cases $(VERDICT_C01_FINE) --orders 14
+verdict-change-h: $(STAMP)
+	$(VERDICT) --cases $(VERDICT_C01_FINE) --orders 8 10 --mesh nsub=2,tip=16,grade=2,layers=0,rim=0
+	$(VERDICT) --cases $(VERDICT_C01_FINE) --orders 8 --mesh nsub=2,tip=8,grade=1,layers=0,rim=0
 
 ## stability: the rightmost octant-symmetric eigenvalues of every STABILITY_EVERY-th state
 ## of each branch (and its last) -> data/stability.parquet (resumable), modes as VTK in

@@ -15,7 +15,10 @@ refined.
 
 Each case is ``law:C:Ca1,Ca2,...``.  Each state is solved from the dataset
 state of the branch nearest in Ca, on that state's mesh with its polynomial
-order replaced by each of ``--orders`` (the tip rings and rim strips kept).
+order replaced by each of ``--orders`` (the tip rings and rim strips kept),
+and with ``--mesh`` the other resolution fields changed as well: 2 x 2
+elements a quarter face graded towards the top point, say, which refines the
+spacing there at a fixed order (``nsub=2,tip=16,grade=2,layers=0,rim=0``).
 A row holds the rightmost octant eigenvalue (k of them computed), tau_W^y,
 tau_min, the smallest node spacing (at the tip), the node spacing at the top
 point (where the compressed membrane wrinkles) and the work.
@@ -24,11 +27,12 @@ point (where the compressed membrane wrinkles) and the work.
         --cases skalak:0.1:0.375,0.3775,0.38,0.385,0.4,0.5 --orders 8 10 12 14 \\
         --parquet data/verdict_change.parquet
 
-The table is merged by (law, C, Ca, order); runs of different orders may write
-to it at once.  ``--backfill`` adds the top point's node spacing to rows that
+The table is merged by (law, C, Ca, resolution); runs on different meshes may
+write to it at once.  ``--backfill`` adds the top point's node spacing to rows that
 lack it, by solving their states again (seconds to minutes each; no eigen solve).
 """
 import argparse
+import dataclasses
 
 import numpy as np
 from compressed_rate import solved_spectrum   # studies/ is on the path as a script
@@ -36,6 +40,10 @@ from convergence_study import write
 
 import capscale
 from capscale.dataset import data_dir, load_table, select_branch
+
+
+KEY = ("law", "C", "Ca", "resolution")
+"""A row is one state on one mesh."""
 
 
 def nearest_state(law, C, Ca) -> str:
@@ -55,19 +63,32 @@ def top_spacing(x) -> float:
     return float(np.sort(d)[1])
 
 
-def study_mesh(law, C, Ca, order):
+def mesh_changes(text: str) -> dict:
+    """``"nsub=2,tip=16,grade=2,layers=0,rim=0"`` as Resolution field values."""
+    fields = {f.name: f.type for f in dataclasses.fields(capscale.Resolution)}
+    out = {}
+    for item in filter(None, (t.strip() for t in text.split(","))):
+        name, _, value = item.partition("=")
+        if name not in fields or name == "order":
+            raise ValueError(f"--mesh: {name!r} is not a resolution field other than order "
+                             f"({', '.join(f for f in fields if f != 'order')})")
+        out[name] = int(value) if name in ("nsub", "layers", "rim") else float(value)
+    return out
+
+
+def study_mesh(law, C, Ca, order, changes=None):
     """The start (the dataset state nearest in Ca), its file and the resolution
-    string of its mesh at the polynomial order ``order``."""
+    string of its mesh at the polynomial order ``order``, with the other
+    resolution fields in ``changes`` (a dict) replaced."""
     start_file = nearest_state(law, C, Ca)
     start = capscale.load(data_dir() / "states" / start_file)
-    res = list(start.resolution.as_tuple())
-    res[0] = order
-    return start, start_file, ",".join(f"{v:g}" for v in res)
+    res = dataclasses.replace(start.resolution, order=order, **(changes or {}))
+    return start, start_file, ",".join(f"{v:g}" for v in res.as_tuple())
 
 
-def verdict_row(law, C, Ca, order, k=4) -> dict:
-    """The row of one state at one order."""
-    start, start_file, res = study_mesh(law, C, Ca, order)
+def verdict_row(law, C, Ca, order, k=4, changes=None) -> dict:
+    """The row of one state on one mesh."""
+    start, start_file, res = study_mesh(law, C, Ca, order, changes)
     st, modes, m, h, solve_seconds, stability_seconds = solved_spectrum(law, C, Ca, res, k,
                                                                         start)
     x = np.asarray(st.x, dtype=float)
@@ -92,7 +113,7 @@ def backfill(path):
     if "top_spacing" not in V:
         V["top_spacing"] = np.nan
     for _, r in V[V["top_spacing"].isna()].iterrows():
-        start, _, res = study_mesh(r.law, r.C, r.Ca, int(r.order))
+        start, _, res = study_mesh(r.law, r.C, r.Ca, int(r.order))   # the older rows' meshes
         assert res == r.resolution, (res, r.resolution)
         st = capscale.solve(r.law, r.C, r.Ca, resolution=res, initial=start)
         if not st.converged:
@@ -100,7 +121,7 @@ def backfill(path):
         r["top_spacing"] = top_spacing(st.x)
         print(f"{r.law} C={r.C} Ca={r.Ca:g} order {r.order}: top spacing "
               f"{r.top_spacing:.5f}", flush=True)
-        write([r.to_dict()], path, True, key=("law", "C", "Ca", "order"))
+        write([r.to_dict()], path, True, key=KEY)
 
 
 def main():
@@ -109,10 +130,14 @@ def main():
                     help="law:C:Ca1,Ca2,..., e.g. skalak:0.1:0.375,0.4")
     ap.add_argument("--orders", nargs="+", type=int, default=[10, 12])
     ap.add_argument("--k", type=int, default=4)
+    ap.add_argument("--mesh", default="",
+                    help="resolution fields other than the order to change from the "
+                         "dataset state's, e.g. nsub=2,tip=16,grade=2,layers=0,rim=0")
     ap.add_argument("--parquet", required=True)
     ap.add_argument("--backfill", action="store_true",
                     help="add the top point's node spacing to the rows that lack it")
     args = ap.parse_args()
+    changes = mesh_changes(args.mesh)
     if args.backfill:
         backfill(args.parquet)
     for case in args.cases:
@@ -120,14 +145,14 @@ def main():
         for Ca in (float(v) for v in Cas.split(",")):
             for order in args.orders:
                 try:
-                    row = verdict_row(law, float(C), Ca, order, args.k)
+                    row = verdict_row(law, float(C), Ca, order, args.k, changes)
                 except RuntimeError as exc:      # no steady state on this mesh: say so
                     print(f"{case} Ca {Ca} order {order}: {exc}", flush=True)
                     continue
-                print(f"{law} C={C} Ca={Ca:g} order {order}: tau_W^y {row['tau_W_y']:+.5f}, "
+                print(f"{law} C={C} Ca={Ca:g} {row['resolution']}: tau_W^y {row['tau_W_y']:+.5f}, "
                       f"tau_min {row['tau_min']:+.5f}, rate {row['rate_G']:+.4f} G "
                       f"({row['stability_seconds']:.0f} s)", flush=True)
-                write([row], args.parquet, True, key=("law", "C", "Ca", "order"))
+                write([row], args.parquet, True, key=KEY)
 
 
 if __name__ == "__main__":

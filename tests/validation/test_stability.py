@@ -149,18 +149,21 @@ def test_compressed_states_grow_at_the_mesh_scale():
 def test_verdict_changes_where_the_top_goes_into_tension_as_the_mesh_is_refined():
     """data/verdict_change.parquet (make verdict-change): states either side of
     tau_W^y = 0 on C = 0.1 and C = 0, on the dataset's meshes with the polynomial
-    order set to 8, 10 (the dataset's), 12 and beyond.  A tensed state (tau_min > 0)
+    order set to 8, 10 (the dataset's), 12 and beyond, and C = 0.1 on meshes of
+    smaller elements at the top point.  A tensed state (tau_min > 0)
     decays, at the same rate on every mesh (to 1 %: the rate is the shape's), and
     every growing state is compressed.  A compressed state has a mode of the mesh
     (the largest eigenvalue that the other meshes do not have: analysis/wrinkle.py),
-    which grows the faster the finer the mesh.  Along each mesh its eigenvalues at
+    which grows the faster the finer the mesh at the top point.  Along each mesh its eigenvalues at
     a branch's compressed states lie on one line in |tau_min|, sigma = s |tau_min| - b, within
     5 % of the largest: a state grows beyond a threshold tau_c = b / s > 0.  Read
     as the flat membrane's |tau| k / (4 mu), the slope is a wavenumber k = 4 s in
     proportion to 1 / h_top, the node spacing at the top point (k h_top the same on
     every mesh and branch to 5 %), while b is the branch's (the same on every mesh
     to 5 %): the change of verdict sits at a compression in proportion to the node
-    spacing, which vanishes as the mesh is refined.  The rows at the dataset's own states
+    spacing, which vanishes as the mesh is refined.  It is the spacing, not the
+    polynomial order: at one order, elements of a third the width at the top give
+    a threshold smaller in proportion (to 5 %).  The rows at the dataset's own states
     and meshes are those of data/stability.parquet (to 1e-5 Gs/(mu a))."""
     import pandas as pd
 
@@ -177,11 +180,11 @@ def test_verdict_changes_where_the_top_goes_into_tension_as_the_mesh_is_refined(
     # the mesh's own mode: the rightmost eigenvalue, or (where a smooth mode of the
     # shape lies to its right, as at C = 0, Ca 0.56 on order 8) the largest not shared
     V["wave"] = mesh_mode_rates(V)
-    for (C, Ca), g in V.sort_values("order").groupby(["C", "Ca"]):
+    for (C, Ca), g in V.sort_values("top_spacing", ascending=False).groupby(["C", "Ca"]):
         if len(g) < 2:
             continue
-        if g["tau_min"].iloc[0] < 0:     # finer mesh, faster growth of the mesh's mode
-            assert np.all(np.diff(g["wave"]) > 0), (C, Ca, g[["order", "wave"]])
+        if g["tau_min"].iloc[0] < 0:     # finer at the top, faster growth of the mesh's mode
+            assert np.all(np.diff(g["wave"]) > 0), (C, Ca, g[["resolution", "wave"]])
         else:
             assert np.allclose(g["rate"], g["rate"].iloc[0], rtol=0.01), (C, Ca, g["rate"])
     compressed = V[V["tau_min"] < 0].dropna(subset=["wave"])
@@ -193,8 +196,15 @@ def test_verdict_changes_where_the_top_goes_into_tension_as_the_mesh_is_refined(
     assert (fit["departure"] < 0.05 * fit["largest"]).all(), fit
     assert (fit["C"] == 0.1).sum() >= 4 and fit["C"].nunique() >= 2, fit
     assert fit["kh"].max() / fit["kh"].min() < 1.05, fit    # one wave on every mesh and branch
-    for _, f in fit.sort_values("order").groupby("C"):      # the branch's own b, so tau_c ~ h
+    for _, f in fit.sort_values("h_top", ascending=False).groupby("C"):  # b the branch's,
         assert f["b"].max() / f["b"].min() < 1.05 and np.all(np.diff(f["tau_c"]) < 0), f
+        assert f["tau_c_h"].max() / f["tau_c_h"].min() < 1.05, f       # so tau_c ~ h_top
+    # the same order on elements of different sizes: the threshold follows h_top
+    pairs = [(a, b) for _, f in fit.groupby(["C", "order"]) for a in f.itertuples()
+             for b in f.itertuples() if a.h_top > 2 * b.h_top]
+    assert pairs, fit[["C", "resolution", "h_top"]]
+    for a, b in pairs:
+        assert abs((a.tau_c / b.tau_c) / (a.h_top / b.h_top) - 1) < 0.05, (a, b)
     S = pd.read_parquet(data_dir() / "stability.parquet")
     same = V.merge(S[["law", "C", "Ca", "rightmost_re"]], on=["law", "C", "Ca"])
     own = [f.endswith(f"Ca_{Ca:.5f}.npz") for f, Ca in zip(same["start"], same["Ca"], strict=True)]
@@ -207,15 +217,21 @@ def test_verdict_changes_where_the_top_goes_into_tension_as_the_mesh_is_refined(
 
 @pytest.mark.slow
 def test_verdict_change_table_is_the_solvers():
-    """The quickest row of data/verdict_change.parquet, recomputed (a few minutes)."""
+    """The quickest row of data/verdict_change.parquet, recomputed on its mesh (a few
+    minutes)."""
+    import dataclasses
+
     import pandas as pd
 
+    import capscale
     from capscale.dataset import data_dir
     from tests.helpers import import_study
 
     V = pd.read_parquet(data_dir() / "verdict_change.parquet")
     r = V.loc[(V["solve_seconds"] + V["stability_seconds"]).idxmin()]
-    row = import_study("verdict_change").verdict_row(r.law, r.C, r.Ca, int(r.order))
+    mesh = dataclasses.asdict(capscale.Resolution.parse(r.resolution))
+    order = mesh.pop("order")
+    row = import_study("verdict_change").verdict_row(r.law, r.C, r.Ca, order, changes=mesh)
     assert row["nodes"] == r.nodes and row["resolution"] == r.resolution
     assert np.isclose(row["top_spacing"], r.top_spacing, rtol=1e-6)
     assert np.isclose(row["rate"], r.rate, rtol=1e-5) and np.isclose(row["tau_min"], r.tau_min)
@@ -227,8 +243,9 @@ def test_committed_stability_table_is_the_solvers_on_the_dataset():
     1e-6 against the row's largest eigenvalue), and the quickest row recomputed
     gives the same eigenvalues to 1e-6.
     Along C = 1 the least stable mode relaxes ever more slowly as the capsule
-    lengthens, and no state of it is unstable; on the hard branches (C >= 30) its
-    rate in units of Gs/(mu a) is one curve of L_c (what book/dynamics.md says)."""
+    lengthens, and no state of it is unstable; on the hard branches (C >= 100) its
+    rate in units of Gs/(mu a) is one curve of L_c, which C = 10 and 30 fall below
+    (what book/dynamics.md says)."""
     import pandas as pd
 
     from capscale.dataset import data_dir, data_file, select_branch
@@ -261,13 +278,18 @@ def test_committed_stability_table_is_the_solvers_on_the_dataset():
     tensed, compressed = m[m["tau_min"] > 0], m[m["tau_W_y"] < 0]
     assert tensed["stable"].all(), tensed.loc[~tensed["stable"], ["branch", "Ca"]]
     assert (compressed["growth_rate_G"] > 0).all(), compressed[["branch", "Ca"]]
-    # the hard capsules (C >= 30, nearly area-incompressible) relax at a rate set by the
-    # shear modulus alone: in units of Gs/(mu a) one function of L_c for every C (a power
-    # law through all their rows leaves at most 5 %; C = 10 is still 13 % off it)
-    hard = m[(m["law"] == "skalak") & (m["C"] >= 30)].merge(steady[["law", "C", "Ca", "Lc"]])
+    # the hard capsules (C >= 100) relax at a rate set by the shear modulus alone: in
+    # units of Gs/(mu a) one power law of L_c for every C (to 3 %); the softer ones
+    # (C = 10, 30) relax more slowly than that curve at the same L_c, never faster
+    rate = m.merge(steady[["law", "C", "Ca", "Lc"]])
+    rate = rate[rate["law"] == "skalak"].assign(r=-rate["growth_rate_G"] * rate["Ca"])
+    hard = rate[rate["C"] >= 100]
     assert hard["C"].nunique() >= 3 and len(hard) >= 6, hard
-    x, y = np.log(hard["Lc"]), np.log(-hard["growth_rate_G"] * hard["Ca"])
-    assert np.abs(y - np.polyval(np.polyfit(x, y, 1), x)).max() < np.log(1.05), hard
+    p = np.polyfit(np.log(hard["Lc"]), np.log(hard["r"]), 1)
+    off = np.log(rate["r"]) - np.polyval(p, np.log(rate["Lc"]))
+    assert np.abs(off[rate["C"] >= 100]).max() < np.log(1.03), hard
+    softer = rate["C"].between(10, 30)
+    assert softer.sum() >= 4 and (off[softer] < np.log(1.03)).all(), rate[softer]
     r = S.loc[S["seconds"].idxmin()]
     sigma = None if np.isnan(r.sigma) else float(r.sigma)
     row = stability_row(states / r.file, k=int(r.k), sigma=sigma, method=r.method)

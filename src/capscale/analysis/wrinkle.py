@@ -44,7 +44,8 @@ def mesh_mode_rates(table: pd.DataFrame, shared: float = SHARED) -> pd.Series:
 
 def mesh_mode_lines(table: pd.DataFrame, min_states: int = 3) -> pd.DataFrame:
     """The line sigma = s |tau_min| - b through the mesh's mode at the compressed
-    states (tau_min < 0) of each (C, order) with at least ``min_states`` of them
+    states (tau_min < 0) of each branch on each mesh (C, resolution; the column
+    order is kept) with at least ``min_states`` of them
     (least squares), read as the flat membrane's |tau| k / (4 mu): k = 4 s, the
     threshold tau_c = b / s, and both against h_top, the median node spacing at
     the top point (column top_spacing).  ``departure`` is the largest distance
@@ -52,13 +53,14 @@ def mesh_mode_lines(table: pd.DataFrame, min_states: int = 3) -> pd.DataFrame:
     T = table.assign(wave=mesh_mode_rates(table))
     rows = []
     compressed = T[T["tau_min"] < 0].dropna(subset=["wave"])
-    for (law, C, order), g in compressed.groupby(["law", "C", "order"]):
+    for (law, C, res), g in compressed.groupby(["law", "C", "resolution"]):
         if len(g) < min_states:
             continue
         x, y = g["tau_min"].abs().to_numpy(), g["wave"].to_numpy()
         s, c = np.polyfit(x, y, 1)
         h = float(g["top_spacing"].median())
-        rows.append(dict(law=law, C=C, order=order, states=len(g), h_top=h, s=s, b=-c, k=4 * s,
+        rows.append(dict(law=law, C=C, resolution=res, order=int(g["order"].iloc[0]),
+                         states=len(g), h_top=h, s=s, b=-c, k=4 * s,
                          kh=4 * s * h, tau_c=-c / s, tau_c_h=-c / s / h,
                          departure=float(np.abs(y - (s * x + c)).max()),
                          largest=float(np.abs(y).max())))
