@@ -20,3 +20,14 @@ def test_rates_of_a_table_need_a_second_mesh():
                           eigenvalues_re=[[-0.036, -0.1], [0.0017, -0.1], [-0.14, -0.2]]))
     r = mesh_mode_rates(T)
     assert r.tolist()[:2] == [-0.036, 0.0017] and np.isnan(r.iloc[2])
+
+
+def test_rates_follow_the_rows_not_the_index_labels():
+    """Tables concatenated without a new index repeat labels; each row keeps its own rate."""
+    a = pd.DataFrame(dict(law="skalak", C=[0.1, 0.1], Ca=[0.38, 0.38], order=[8, 10],
+                          eigenvalues_re=[[-0.036, -0.1], [0.0017, -0.1]]))
+    b = pd.DataFrame(dict(law="skalak", C=[0.1], Ca=[0.38], order=[12],
+                          eigenvalues_re=[[0.047, -0.1]]))
+    T = pd.concat([a, b])                                   # labels 0, 1, 0
+    r = mesh_mode_rates(T)
+    assert r.index.tolist() == [0, 1, 0] and r.tolist() == [-0.036, 0.0017, 0.047]

@@ -33,13 +33,14 @@ def mesh_mode_rates(table: pd.DataFrame, shared: float = SHARED) -> pd.Series:
     eigenvalues_re, the rightmost few), the rate of the mesh's own mode: NaN
     where the state is computed on only one mesh, or where every eigenvalue
     is shared with another mesh."""
-    out = pd.Series(np.nan, index=table.index, name="mesh_mode_rate")
-    for _, g in table.groupby(["law", "C", "Ca"]):
+    T = table.reset_index(drop=True)      # by position: the index may repeat labels
+    out = np.full(len(T), np.nan)
+    for _, g in T.groupby(["law", "C", "Ca"]):
         for i in g.index:
             others = [g.at[j, "eigenvalues_re"] for j in g.index if j != i]
             if others:
                 out[i] = mesh_mode_rate(g.at[i, "eigenvalues_re"], others, shared)
-    return out
+    return pd.Series(out, index=table.index, name="mesh_mode_rate")
 
 
 def mesh_mode_lines(table: pd.DataFrame, min_states: int = 3) -> pd.DataFrame:
