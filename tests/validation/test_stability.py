@@ -167,6 +167,7 @@ def test_verdict_changes_where_the_top_goes_into_tension_as_the_mesh_is_refined(
     and meshes are those of data/stability.parquet (to 1e-5 Gs/(mu a))."""
     import pandas as pd
 
+    from capscale import Resolution
     from capscale.analysis.wrinkle import mesh_mode_lines, mesh_mode_rates
     from capscale.dataset import data_dir
 
@@ -206,9 +207,13 @@ def test_verdict_changes_where_the_top_goes_into_tension_as_the_mesh_is_refined(
     for a, b in pairs:
         assert abs((a.tau_c / b.tau_c) / (a.h_top / b.h_top) - 1) < 0.05, (a, b)
     S = pd.read_parquet(data_dir() / "stability.parquet")
-    same = V.merge(S[["law", "C", "Ca", "rightmost_re"]], on=["law", "C", "Ca"])
-    own = [f.endswith(f"Ca_{Ca:.5f}.npz") for f, Ca in zip(same["start"], same["Ca"], strict=True)]
-    same = same[np.array(own) & (same["order"] == 10)]
+    same = V.merge(S[["law", "C", "Ca", "rightmost_re", "resolution"]], on=["law", "C", "Ca"],
+                   suffixes=("", "_dataset"))
+    own = [f.endswith(f"Ca_{Ca:.5f}.npz") and Resolution.parse(r) == Resolution.parse(
+               tuple(float(v) for v in d.strip("()").split(",")))   # the dataset's own mesh
+           for f, Ca, r, d in zip(same["start"], same["Ca"], same["resolution"],
+                                  same["resolution_dataset"], strict=True)]
+    same = same[np.array(own)]
     assert len(same) >= 2
     # the study solves the state again from the dataset's (to the same tolerance, 1e-6 G a),
     # so its eigenvalue agrees to about that, not to round-off
