@@ -11,7 +11,8 @@ on orders 8 to 14: on each mesh the eigenvalues of the compressed states' mesh
 mode (analysis/wrinkle.py) are one line, s |tau_min| - b, with 4 s h_top = 2.04
 (h_top the node spacing at the top point) and b the branch's, so the turn sits
 at a small compression b/s ~ h_top, which goes to tau_min = 0 as the mesh is
-refined.
+refined; at a fixed order on smaller elements at the top (make verdict-change-h)
+the threshold falls in proportion to h_top too: the spacing sets it, not the order.
 
 Each case is ``law:C:Ca1,Ca2,...``.  Each state is solved from the dataset
 state of the branch nearest in Ca, on that state's mesh with its polynomial
