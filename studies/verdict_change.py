@@ -66,14 +66,17 @@ def top_spacing(x) -> float:
 
 def mesh_changes(text: str) -> dict:
     """``"nsub=2,tip=16,grade=2,layers=0,rim=0"`` as Resolution field values."""
-    fields = {f.name: f.type for f in dataclasses.fields(capscale.Resolution)}
+    fields = [f.name for f in dataclasses.fields(capscale.Resolution) if f.name != "order"]
     out = {}
     for item in filter(None, (t.strip() for t in text.split(","))):
         name, _, value = item.partition("=")
-        if name not in fields or name == "order":
+        if name not in fields:
             raise ValueError(f"--mesh: {name!r} is not a resolution field other than order "
-                             f"({', '.join(f for f in fields if f != 'order')})")
-        out[name] = int(value) if name in ("nsub", "layers", "rim") else float(value)
+                             f"({', '.join(fields)})")
+        try:
+            out[name] = int(value) if name in ("nsub", "layers", "rim") else float(value)
+        except ValueError:
+            raise ValueError(f"--mesh: {item!r} needs a number") from None
     return out
 
 
