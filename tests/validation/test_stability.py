@@ -209,8 +209,9 @@ def test_verdict_changes_where_the_top_goes_into_tension_as_the_mesh_is_refined(
     S = pd.read_parquet(data_dir() / "stability.parquet")
     same = V.merge(S[["law", "C", "Ca", "rightmost_re", "resolution"]], on=["law", "C", "Ca"],
                    suffixes=("", "_dataset"))
-    own = [f.endswith(f"Ca_{Ca:.5f}.npz") and Resolution.parse(r) == Resolution.parse(
-               tuple(float(v) for v in d.strip("()").split(",")))   # the dataset's own mesh
+    # the dataset's own state on its own mesh (the stability table writes the resolution
+    # as str(Resolution.as_tuple()))
+    own = [f.endswith(f"Ca_{Ca:.5f}.npz") and str(Resolution.parse(r).as_tuple()) == d
            for f, Ca, r, d in zip(same["start"], same["Ca"], same["resolution"],
                                   same["resolution_dataset"], strict=True)]
     same = same[np.array(own)]
