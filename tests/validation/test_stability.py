@@ -254,6 +254,7 @@ def test_committed_stability_table_is_the_solvers_on_the_dataset():
     (what book/dynamics.md says)."""
     import pandas as pd
 
+    from capscale.analysis.relaxation import decay_rates, departure, hard_relaxation_curve
     from capscale.dataset import data_dir, data_file, select_branch
     from capscale.stability_table import file_hash, stability_row
     from tests.helpers import skip_unless_default_numerics
@@ -287,15 +288,13 @@ def test_committed_stability_table_is_the_solvers_on_the_dataset():
     # the hard capsules (C >= 100) relax at a rate set by the shear modulus alone: in
     # units of Gs/(mu a) one power law of L_c for every C (to 3 %); the softer ones
     # (C = 10, 30) relax more slowly than that curve at the same L_c, never faster
-    rate = m.merge(steady[["law", "C", "Ca", "Lc"]])
-    rate = rate[rate["law"] == "skalak"].assign(r=-rate["growth_rate_G"] * rate["Ca"])
+    rate = decay_rates(m.merge(steady[["law", "C", "Ca", "Lc"]]))
     hard = rate[rate["C"] >= 100]
     assert hard["C"].nunique() >= 3 and len(hard) >= 6, hard
-    p = np.polyfit(np.log(hard["Lc"]), np.log(hard["r"]), 1)
-    off = np.log(rate["r"]) - np.polyval(p, np.log(rate["Lc"]))
-    assert np.abs(off[rate["C"] >= 100]).max() < np.log(1.03), hard
-    softer = rate["C"].between(10, 30)
-    assert softer.sum() >= 4 and (off[softer] < np.log(1.03)).all(), rate[softer]
+    off = departure(rate, hard_relaxation_curve(rate, C_min=100))
+    assert np.abs(off[rate["C"] >= 100]).max() < 0.03, hard
+    softer = (rate["C"].between(10, 30)).to_numpy()
+    assert softer.sum() >= 4 and (off[softer] < 0.03).all(), rate[softer]
     r = S.loc[S["seconds"].idxmin()]
     sigma = None if np.isnan(r.sigma) else float(r.sigma)
     row = stability_row(states / r.file, k=int(r.k), sigma=sigma, method=r.method)

@@ -1,0 +1,37 @@
+"""The decay rates of the stability table and the hard capsules' one curve."""
+import numpy as np
+import pandas as pd
+import pytest
+
+from capscale.analysis.relaxation import decay_rates, departure, hard_relaxation_curve
+
+
+def table(rows):
+    return pd.DataFrame(rows, columns=["law", "C", "Ca", "Lc", "growth_rate_G"])
+
+
+def test_decay_rate_is_in_membrane_units_and_keeps_skalak_rows_with_a_rate():
+    t = table([("skalak", 300.0, 9.0, 1.75, -0.25), ("skalak", 1.0, 1.0, 1.3, np.nan),
+               ("neo-hookean", 0.0, 0.2, 1.2, -1.0), ("skalak", 100.0, 3.0, 1.4, -0.8)])
+    r = decay_rates(t)
+    assert list(r["C"]) == [100.0, 300.0]                 # sorted, NaN and NH dropped
+    assert np.allclose(r["rate"], [2.4, 2.25])            # -growth_rate_G * Ca
+    with pytest.raises(KeyError, match="Lc"):
+        decay_rates(t.drop(columns="Lc"))
+
+
+def test_hard_curve_is_fitted_on_the_hard_states_only_and_departures_are_relative():
+    L = np.array([1.3, 1.5, 1.8, 2.1, 2.4])
+    Cs = [100, 100, 300, 300, 1000]
+    hard = [("skalak", C, 1.0, l, -1.17 * l**1.35) for C, l in zip(Cs, L, strict=True)]
+    soft = [("skalak", 10.0, 1.0, 1.6, -0.5 * 1.17 * 1.6**1.35)]
+    r = decay_rates(table(hard + soft))
+    curve = hard_relaxation_curve(r)
+    assert curve.n == 5 and np.isclose(curve.exponent, 1.35) and np.isclose(curve.prefactor, 1.17)
+    off = departure(r, curve)
+    assert np.allclose(off[r["C"] >= 100], 0, atol=1e-12)
+    assert np.isclose(off[r["C"] == 10][0], -0.5)
+    # a growing hard state has no decay rate to fit: said, not hidden by the log
+    grow = decay_rates(table(hard + [("skalak", 300.0, 21.0, 2.4, 0.35)]))
+    with pytest.raises(ValueError, match="grows"):
+        hard_relaxation_curve(grow)
