@@ -8,7 +8,7 @@ DATA_ABS := $(abspath $(DATA))
 export CAPSCALE_DATA := $(DATA_ABS)
 STAMP   := $(VENV)/.installed
 
-.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-hard edge-curvature convergence-orders convergence-tip reach-table branch-ends branch-end-c05 branch-end-c05-sweep branch-end-c05-fine slack-onset slack-onset-fine tip-spectrum mesh-options quadrature startup folds stability whole-surface compressed-rate verdict-change verdict-change-8 verdict-change-10 verdict-change-12 verdict-change-14 verdict-change-h figures book clean
+.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-hard edge-curvature convergence-orders convergence-tip reach-table branch-ends branch-end-c05 branch-end-c05-sweep branch-end-c05-fine slack-onset slack-onset-fine tip-spectrum mesh-options quadrature startup folds stability whole-surface compressed-rate verdict-change verdict-change-8 verdict-change-10 verdict-change-12 verdict-change-14 verdict-change-h ring-mode ring-mode-ring ring-mode-none ring-mode-orders figures book clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -358,6 +358,25 @@ verdict-change-14: $(STAMP)
 verdict-change-h: $(STAMP)
 	$(VERDICT) --cases $(VERDICT_C01_FINE) --orders 8 10 --mesh nsub=2,tip=16,grade=2,layers=0,rim=0
 	$(VERDICT) --cases $(VERDICT_C01_FINE) --orders 8 --mesh nsub=2,tip=8,grade=1,layers=0,rim=0
+
+## ring-mode: the hard capsule C = 300 at Ca 15-21, order 10, with the one tip ring of the
+## dataset's mesh from Ca 16.5 on and without it: a growing tangential mode of the ring's
+## elements at the tensed states, absent on the mesh without the ring; at Ca 19.5 also
+## the ring at ratio 0.35 and two rings, at Ca 21 orders 8 and 12 on the ring mesh
+## (studies/verdict_change.py -> data/ring_mode.parquet; about 4.5 h on one core, -j2
+## halves it)
+RING := NUMBA_NUM_THREADS=1 $(BIN)/python studies/verdict_change.py --k 4 \
+    --parquet $(DATA)/ring_mode.parquet
+ring-mode: ring-mode-ring ring-mode-none ring-mode-orders
+ring-mode-ring: $(STAMP)
+	$(RING) --cases skalak:300:19.5,21 --orders 10
+	$(RING) --cases skalak:300:15 --orders 10 --mesh layers=1,ratio=0.2
+	$(RING) --cases skalak:300:19.5 --orders 10 --mesh layers=1,ratio=0.35
+	$(RING) --cases skalak:300:19.5 --orders 10 --mesh layers=2,ratio=0.2
+ring-mode-none: $(STAMP)
+	$(RING) --cases skalak:300:15,19.5,21 --orders 10 --mesh layers=0
+ring-mode-orders: $(STAMP)
+	$(RING) --cases skalak:300:21 --orders 8 12
 
 ## stability: the rightmost octant-symmetric eigenvalues of every STABILITY_EVERY-th state
 ## of each branch (and its last) -> data/stability.parquet (resumable), modes as VTK in

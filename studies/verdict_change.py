@@ -28,6 +28,11 @@ point (where the compressed membrane wrinkles) and the work.
         --cases skalak:0.1:0.375,0.3775,0.38,0.385,0.4,0.5 --orders 8 10 12 14 \\
         --parquet data/verdict_change.parquet
 
+The same rows serve ``make ring-mode`` (data/ring_mode.parquet): C = 300, tensed,
+on the dataset's one-tip-ring mesh and on the mesh without the ring
+(``--mesh layers=0``), where the ring mesh alone has a growing mode
+(analysis/ring_mode.py).
+
 The table is merged by (law, C, Ca, resolution); runs on different meshes may
 write to it at once.  ``--backfill`` adds the top point's node spacing to rows that
 lack it, by solving their states again (seconds to minutes each; no eigen solve).

@@ -10,7 +10,7 @@ def table(rows):
     return pd.DataFrame(rows, columns=["law", "C", "Ca", "Lc", "growth_rate_G"])
 
 
-def test_decay_rate_is_in_membrane_units_and_keeps_skalak_rows_with_a_rate():
+def test_decay_rate_is_in_membrane_units_and_keeps_the_stable_skalak_rows():
     t = table([("skalak", 300.0, 9.0, 1.75, -0.25), ("skalak", 1.0, 1.0, 1.3, np.nan),
                ("neo-hookean", 0.0, 0.2, 1.2, -1.0), ("skalak", 100.0, 3.0, 1.4, -0.8)])
     r = decay_rates(t)
@@ -31,7 +31,8 @@ def test_hard_curve_is_fitted_on_the_hard_states_only_and_departures_are_relativ
     off = departure(r, curve)
     assert np.allclose(off[r["C"] >= 100], 0, atol=1e-12)
     assert np.isclose(off[r["C"] == 10][0], -0.5)
-    # a growing hard state has no decay rate to fit: said, not hidden by the log
-    grow = decay_rates(table(hard + [("skalak", 300.0, 21.0, 2.4, 0.35)]))
+    # a growing state has no decay rate: left out, and refused by the fit if given
+    grow = table(hard + [("skalak", 300.0, 21.0, 2.4, 0.35)])
+    assert len(decay_rates(grow)) == len(hard)
     with pytest.raises(ValueError, match="grows"):
-        hard_relaxation_curve(grow)
+        hard_relaxation_curve(grow.assign(rate=-grow["growth_rate_G"] * grow["Ca"]))

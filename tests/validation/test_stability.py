@@ -221,6 +221,80 @@ def test_verdict_changes_where_the_top_goes_into_tension_as_the_mesh_is_refined(
     assert np.allclose(same["rate"], same["rightmost_re"], rtol=0, atol=1e-5), same
 
 
+def test_the_growing_mode_of_the_tensed_hard_states_is_the_tip_rings():
+    """data/ring_mode.parquet (make ring-mode): the hard capsule C = 300, tensed
+    everywhere (tau_min > 0), at Ca 15, 19.5 and 21 on order 10 with the one tip ring
+    of the dataset's meshes and without it, and at Ca 21 on orders 8 and 12 with the
+    ring.  On order 10 the shape is the same with and without the ring (L_c to 1e-6,
+    every eigenvalue but one to 1e-4 of the largest).  Without the ring every state
+    decays.  With it, the states from Ca 19.5 on have one eigenvalue that the
+    ring-free mesh does not have, and it grows, the faster the larger Ca and the
+    higher the order; on a ring of another ratio (0.35) it is not there.
+    So the growth is the mesh's, not the capsule's: the stability table holds no
+    tensed state that grows except one this table shows to be the ring's."""
+    import pandas as pd
+
+    from capscale import Resolution
+    from capscale.analysis.ring_mode import SHARED_RELATIVE, has_rings, ring_mode_rows
+    from capscale.dataset import data_dir
+
+    V = pd.read_parquet(data_dir() / "ring_mode.parquet")
+    assert len(V) and V["version"].notna().all() and (V["tau_min"] > 0).all()
+    plain = V[~V["resolution"].map(has_rings)]
+    assert plain["Ca"].nunique() >= 3 and (plain["rate"] < 0).all(), plain
+    R = ring_mode_rows(V)
+    same = R[R["order"] == R["plain_order"]]          # the ring is all that differs
+    assert len(same) >= 3 and (same["Lc_gap"] < 1e-6).all(), same
+    assert (same["shape_gap"] < 1e-4).all(), same
+    # on other orders the shape's modes differ by the order's error, well inside
+    # the tolerance that tells the ring's mode from them
+    assert (R["shape_gap"] < SHARED_RELATIVE).all(), R
+    grows = R[R["rate"] > 0]
+    assert grows["Ca"].nunique() >= 2 and (grows["ring_mode"] == grows["rate"]).all(), R
+    # on the dataset's one ring (ratio 0.2) the ring's mode rises with Ca on order 10,
+    # and at the last state with the order, as a mode of the discretisation does
+    dataset_ring = grows["resolution"].map(
+        lambda r: (Resolution.parse(r).layers, Resolution.parse(r).ratio) == (1, 0.2))
+    ring = grows[dataset_ring]
+    o10 = ring[ring["order"] == 10].sort_values("Ca")
+    assert len(o10) >= 2 and np.all(np.diff(o10["ring_mode"]) > 0), o10
+    last = ring[ring["Ca"] == ring["Ca"].max()].sort_values("order")
+    assert len(last) >= 3 and np.all(np.diff(last["ring_mode"]) > 0), last
+    # and it goes with the ring's shape: the first growing state, on the same order
+    # with a ring of another ratio, has no mode of its own and decays as without it
+    first = same[(same["Ca"] == o10["Ca"].min()) & ~same.index.isin(ring.index)]
+    quiet = first[first["ring_mode"].isna()]
+    assert len(quiet) and np.allclose(quiet["rate"], quiet["plain"], rtol=1e-4), first
+
+
+@pytest.mark.slow
+def test_ring_mode_table_states_are_the_solvers():
+    """The states of data/ring_mode.parquet at its first growing Ca, with and
+    without the ring, solved again on their meshes (about 2 min; the eigenvalues
+    come from the same study as data/verdict_change.parquet, whose row is
+    recomputed whole above)."""
+    import dataclasses
+
+    import pandas as pd
+
+    import capscale
+    from capscale.analysis.measure import measure
+    from capscale.dataset import data_dir
+    from tests.helpers import import_study
+
+    study = import_study("verdict_change")
+    V = pd.read_parquet(data_dir() / "ring_mode.parquet")
+    Ca = V.loc[V["rate"] > 0, "Ca"].min()
+    for r in V[(V["Ca"] == Ca) & (V["order"] == 10)].itertuples():
+        mesh = dataclasses.asdict(capscale.Resolution.parse(r.resolution))
+        start, _, res = study.study_mesh(r.law, r.C, r.Ca, mesh.pop("order"), mesh)
+        assert res == r.resolution
+        st = capscale.solve(r.law, r.C, r.Ca, resolution=res, initial=start)
+        m = measure(st)
+        assert st.converged and st.x.shape[0] == r.nodes, res
+        assert np.isclose(m.Lc, r.Lc, rtol=1e-7) and np.isclose(m.tau_min, r.tau_min, rtol=1e-5)
+
+
 @pytest.mark.slow
 def test_verdict_change_table_is_the_solvers():
     """The quickest row of data/verdict_change.parquet, recomputed on its mesh (a few
@@ -254,7 +328,9 @@ def test_committed_stability_table_is_the_solvers_on_the_dataset():
     (what book/dynamics.md says)."""
     import pandas as pd
 
+    from capscale import Resolution
     from capscale.analysis.relaxation import decay_rates, departure, hard_relaxation_curve
+    from capscale.analysis.ring_mode import ring_mode_rows
     from capscale.dataset import data_dir, data_file, select_branch
     from capscale.stability_table import file_hash, stability_row
     from tests.helpers import skip_unless_default_numerics
@@ -283,7 +359,14 @@ def test_committed_stability_table_is_the_solvers_on_the_dataset():
     m = S.merge(steady[["law", "C", "Ca", "tau_min", "tau_W_y"]], on=["law", "C", "Ca"])
     assert len(m) == len(S)
     tensed, compressed = m[m["tau_min"] > 0], m[m["tau_W_y"] < 0]
-    assert tensed["stable"].all(), tensed.loc[~tensed["stable"], ["branch", "Ca"]]
+    # a tensed state may grow only by the tip rings' mode, shown to be the mesh's in
+    # data/ring_mode.parquet (the same state, mesh and rate there, absent without rings)
+    rings = ring_mode_rows(pd.read_parquet(data_dir() / "ring_mode.parquet"))
+    rings = rings[rings["rate"] > 0].assign(resolution=lambda r: [
+        str(Resolution.parse(v).as_tuple()) for v in r["resolution"]])
+    grows = tensed[~tensed["stable"]].merge(rings, on=["law", "C", "Ca", "resolution"],
+                                            how="left")
+    assert np.allclose(grows["rightmost_re"], grows["ring_mode"], rtol=1e-5), grows
     assert (compressed["growth_rate_G"] > 0).all(), compressed[["branch", "Ca"]]
     # the hard capsules (C >= 100) relax at a rate set by the shear modulus alone: in
     # units of Gs/(mu a) one power law of L_c for every C (to 3 %); the softer ones

@@ -18,13 +18,13 @@ C = 100, 300 and 1000 to 1.6 %; C = 30 leaves it as it lengthens)."""
 
 
 def decay_rates(table: pd.DataFrame) -> pd.DataFrame:
-    """The Skalak rows of ``table`` that have a growth rate, with ``rate`` the
-    least stable mode's decay rate in units of Gs/(mu a) (positive when stable),
-    sorted by C and L_c.  ``table`` needs law, C, Ca, Lc and growth_rate_G."""
+    """The stable Skalak states of ``table`` (growth_rate_G < 0), with ``rate``
+    the least stable mode's decay rate in units of Gs/(mu a), sorted by C and
+    L_c.  ``table`` needs law, C, Ca, Lc and growth_rate_G."""
     missing = {"law", "C", "Ca", "Lc", "growth_rate_G"} - set(table.columns)
     if missing:
         raise KeyError(f"decay_rates needs the columns {sorted(missing)}")
-    r = table[(table["law"] == "skalak") & table["growth_rate_G"].notna()]
+    r = table[(table["law"] == "skalak") & (table["growth_rate_G"] < 0)]
     r = r.assign(rate=-r["growth_rate_G"] * r["Ca"])
     return r.sort_values(["C", "Lc"]).reset_index(drop=True)
 

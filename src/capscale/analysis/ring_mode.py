@@ -1,0 +1,60 @@
+"""A mode of the tip rings: one state's spectrum with and without them.
+
+The dataset's meshes add geometric rings of elements round the +x tip as the
+edge sharpens (solver/geometry.tip_layers).  The steady state on a ring mesh is
+the one without rings to the solver's tolerance.  Its spectrum need not be: at
+the hard capsule C = 300 from Ca 19.5 on, the ring mesh has one eigenvalue more
+than the mesh without rings, a growing one, whose mode lives on the ring's two
+elements, is tangential and alternates from node to node (book/dynamics.md).
+Which eigenvalue that is follows as for the compressed membrane's mode
+(analysis/wrinkle.py): the largest one the other mesh does not have.
+"""
+import numpy as np
+import pandas as pd
+
+from ..solver.geometry import Resolution
+from .wrinkle import mesh_mode_rate
+
+SHARED_RELATIVE = 1e-3
+"""Two eigenvalues of one state on two meshes within this fraction of the
+largest |eigenvalue| are one mode of the shape (measured at C = 300, order 10:
+the shape's modes agree to <= 6e-5 relative between the meshes, the ring's mode
+is O(1) away from every one of them)."""
+
+
+def has_rings(resolution: str) -> bool:
+    """Whether the mesh of a resolution string has tip rings."""
+    return Resolution.parse(resolution).layers > 0
+
+
+def ring_mode_rows(table: pd.DataFrame) -> pd.DataFrame:
+    """One row per state (law, C, Ca) and mesh with tip rings in ``table`` (the
+    rows of studies/verdict_change.py), compared with the same state on the
+    mesh without rings (``plain_resolution``, of order ``plain_order``):
+    ``ring_mode`` the largest eigenvalue the ring-free mesh
+    does not have (NaN if every one is shared), ``rate`` the rightmost, ``plain``
+    the ring-free mesh's rightmost, ``shape_gap`` the largest relative distance
+    of the ring mesh's other eigenvalues from the ring-free mesh's, and
+    ``Lc_gap`` the relative difference of L_c."""
+    table = table.reset_index(drop=True)      # by position: labels may repeat
+    rings = table["resolution"].map(has_rings)
+    out = []
+    for key, g in table.groupby(["law", "C", "Ca"]):
+        plain = g[~rings[g.index]]
+        if len(plain) != 1:
+            raise ValueError(f"{key}: {len(plain)} meshes without rings (need one)")
+        p = plain.iloc[0]
+        ref = np.asarray(p["eigenvalues_re"], dtype=float)
+        tol = SHARED_RELATIVE * np.abs(ref).max()
+        for r in g[rings[g.index]].itertuples():
+            eig = np.sort(np.asarray(r.eigenvalues_re, dtype=float))[::-1]
+            own = mesh_mode_rate(eig, [ref], shared=tol)
+            rest = eig[eig != own] if np.isfinite(own) else eig
+            gap = max(np.abs(ref - v).min() for v in rest) / np.abs(ref).max()
+            out.append(dict(law=key[0], C=key[1], Ca=key[2], resolution=r.resolution,
+                            order=int(r.order), plain_resolution=p["resolution"],
+                            plain_order=int(p["order"]),
+                            tau_min=r.tau_min, Lc=r.Lc, rate=float(eig[0]), ring_mode=own,
+                            plain=float(ref.max()), shape_gap=float(gap),
+                            Lc_gap=abs(r.Lc / p["Lc"] - 1.0)))
+    return pd.DataFrame(out)
