@@ -229,7 +229,8 @@ def test_the_growing_mode_of_the_tensed_hard_states_is_the_tip_rings():
     every eigenvalue but one to 1e-4 of the largest).  Without the ring every state
     decays.  With it, the states from Ca 19.5 on have one eigenvalue that the
     ring-free mesh does not have, and it grows, the faster the larger Ca and the
-    higher the order; on a ring of another ratio (0.35) it is not there.
+    higher the order; on a ring of another ratio (0.35) it is not there, on two rings
+    of the same outer ring it is.
     So the growth is the mesh's, not the capsule's: the stability table holds no
     tensed state that grows except one this table shows to be the ring's."""
     import pandas as pd
@@ -265,6 +266,10 @@ def test_the_growing_mode_of_the_tensed_hard_states_is_the_tip_rings():
     first = same[(same["Ca"] == o10["Ca"].min()) & ~same.index.isin(ring.index)]
     quiet = first[first["ring_mode"].isna()]
     assert len(quiet) and np.allclose(quiet["rate"], quiet["plain"], rtol=1e-4), first
+    # while two rings of the same ratio, whose outer ring is the one ring's, grow
+    # as one does (to 1 %: two runs of one state give the ring's mode to 0.4 %)
+    outer = first[first["resolution"].map(lambda r: Resolution.parse(r).ratio) == 0.2]
+    assert len(outer) and np.allclose(outer["ring_mode"], o10["ring_mode"].iloc[0], rtol=1e-2)
 
 
 @pytest.mark.slow
