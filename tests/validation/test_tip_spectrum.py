@@ -44,9 +44,9 @@ def test_each_row_is_its_state_file(table):
         st = capscale.load(path)
         assert st.Ca == pytest.approx(r.Ca, rel=1e-12) and st.C == pytest.approx(r.C)
         m = measure(st)
-        # tau_W_x near the slack onset is a small difference of O(1) terms: its last
-        # digits are rounding, which differs between processors (a fresh CI machine
-        # gave C = 1, Ca 8.5, four rings, 3.8e-12 off -0.0032), not a change of state
+        # tau_W_x near the slack onset is a small difference of large tensions, and
+        # its last digits are rounding, which differs between machines (C = 1, Ca 8.5,
+        # four rings: tau_L^y = 145, tau_W_x = -0.0032, 3.8e-12 off on another machine)
         assert m.tau_W_x == pytest.approx(r.tau_W_x, rel=1e-9, abs=1e-9), r.file
         assert st.x.shape[0] == r.nodes
 
