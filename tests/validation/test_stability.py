@@ -235,7 +235,6 @@ def test_the_growing_mode_of_the_tensed_hard_states_is_the_tip_rings():
     tensed state that grows except one this table shows to be the ring's."""
     import pandas as pd
 
-    from capscale import Resolution
     from capscale.analysis.ring_mode import SHARED_RELATIVE, has_rings, ring_mode_rows
     from capscale.dataset import data_dir
 
@@ -254,9 +253,7 @@ def test_the_growing_mode_of_the_tensed_hard_states_is_the_tip_rings():
     assert grows["Ca"].nunique() >= 2 and (grows["ring_mode"] == grows["rate"]).all(), R
     # on the dataset's one ring (ratio 0.2) the ring's mode rises with Ca on order 10,
     # and at the last state with the order, as a mode of the discretisation does
-    dataset_ring = grows["resolution"].map(
-        lambda r: (Resolution.parse(r).layers, Resolution.parse(r).ratio) == (1, 0.2))
-    ring = grows[dataset_ring]
+    ring = grows[(grows["layers"] == 1) & (grows["ratio"] == 0.2)]
     o10 = ring[ring["order"] == 10].sort_values("Ca")
     assert len(o10) >= 2 and np.all(np.diff(o10["ring_mode"]) > 0), o10
     last = ring[ring["Ca"] == ring["Ca"].max()].sort_values("order")
@@ -268,7 +265,7 @@ def test_the_growing_mode_of_the_tensed_hard_states_is_the_tip_rings():
     assert len(quiet) and np.allclose(quiet["rate"], quiet["plain"], rtol=1e-4), first
     # while two rings of the same ratio, whose outer ring is the one ring's, grow
     # as one does (to 1 %: two runs of one state give the ring's mode to 0.4 %)
-    outer = first[first["resolution"].map(lambda r: Resolution.parse(r).ratio) == 0.2]
+    outer = first[first["ratio"] == 0.2]
     assert len(outer) and np.allclose(outer["ring_mode"], o10["ring_mode"].iloc[0], rtol=1e-2)
 
 

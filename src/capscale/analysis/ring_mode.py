@@ -18,8 +18,8 @@ from .wrinkle import mesh_mode_rate
 SHARED_RELATIVE = 1e-3
 """Two eigenvalues of one state on two meshes within this fraction of the
 largest |eigenvalue| are one mode of the shape (measured at C = 300, order 10:
-the shape's modes agree to <= 6e-5 relative between the meshes, the ring's mode
-is O(1) away from every one of them)."""
+the shape's modes agree to <= 7e-5 relative between the meshes, orders 8-12,
+the ring's mode is O(1) away from every one of them)."""
 
 
 def has_rings(resolution: str) -> bool:
@@ -35,24 +35,28 @@ def ring_mode_rows(table: pd.DataFrame) -> pd.DataFrame:
     does not have (NaN if every one is shared), ``rate`` the rightmost, ``plain``
     the ring-free mesh's rightmost, ``shape_gap`` the largest relative distance
     of the ring mesh's other eigenvalues from the ring-free mesh's, and
-    ``Lc_gap`` the relative difference of L_c."""
+    ``Lc_gap`` the relative difference of L_c; ``layers`` and ``ratio`` are the
+    ring mesh's."""
     table = table.reset_index(drop=True)      # by position: labels may repeat
-    rings = table["resolution"].map(has_rings)
+    mesh = table["resolution"].map(Resolution.parse)
+    rings = mesh.map(lambda m: m.layers > 0)
     out = []
     for key, g in table.groupby(["law", "C", "Ca"]):
-        plain = g[~rings[g.index]]
+        on_rings = rings[g.index]
+        plain = g[~on_rings]
         if len(plain) != 1:
             raise ValueError(f"{key}: {len(plain)} meshes without rings (need one)")
         p = plain.iloc[0]
         ref = np.asarray(p["eigenvalues_re"], dtype=float)
         tol = SHARED_RELATIVE * np.abs(ref).max()
-        for r in g[rings[g.index]].itertuples():
+        for r in g[on_rings].itertuples():
             eig = np.sort(np.asarray(r.eigenvalues_re, dtype=float))[::-1]
             own = mesh_mode_rate(eig, [ref], shared=tol)
             rest = eig[eig != own] if np.isfinite(own) else eig
             gap = max(np.abs(ref - v).min() for v in rest) / np.abs(ref).max()
             out.append(dict(law=key[0], C=key[1], Ca=key[2], resolution=r.resolution,
-                            order=int(r.order), plain_resolution=p["resolution"],
+                            order=int(r.order), layers=mesh[r.Index].layers,
+                            ratio=mesh[r.Index].ratio, plain_resolution=p["resolution"],
                             plain_order=int(p["order"]),
                             tau_min=r.tau_min, Lc=r.Lc, rate=float(eig[0]), ring_mode=own,
                             plain=float(ref.max()), shape_gap=float(gap),
