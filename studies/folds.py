@@ -41,7 +41,7 @@ def run(law, C, start_Ca, resolution, ds, max_points, after_fold, initial=None):
     br = trace_branch(st, ds=ds, max_points=max_points, after_fold=after_fold)
     wall = time.perf_counter() - t0
     table = br.table()
-    res = str(st.resolution.as_tuple())
+    res = st.resolution.key
     row = dict(law=st.law, C=st.C, resolution=res, order=st.resolution.order,
                nodes=st.mesh.n_nodes,
                start_Ca=float(start_Ca), folds=len(br.folds), stopped=br.reason,
@@ -82,7 +82,7 @@ def main(argv=None):
             old = pd.read_parquet(path)
             probe = Resolution.parse(resolution)
             done = old[(old.law == a.law) & np.isclose(old.C, a.C)
-                       & (old.resolution == str(probe.as_tuple()))
+                       & (old.resolution == probe.key)
                        & (old.version == capscale.__version__)]
             if len(done):
                 print(f"{spec}: in the table, skipped", flush=True)

@@ -73,7 +73,7 @@ def run_case(law, C, Ca, resolution, t_end, n_out, steady_tol, rtol, k, tail):
     lam = modes.eigenvalues / Ca
     steady = str(tr.stats["status"]).startswith("steady")
     row = dict(
-        law=st.law, C=st.C, Ca=st.Ca, resolution=str(st.resolution.as_tuple()),
+        law=st.law, C=st.C, Ca=st.Ca, resolution=st.resolution.key,
         version=capscale.__version__, t_end=float(t_end), steady_tol=float(steady_tol),
         rtol=float(rtol), status=str(tr.stats["status"]), steady=steady,
         Gt_end=float(end["Gt"]),

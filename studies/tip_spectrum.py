@@ -101,7 +101,7 @@ def row_of(rel, h, st, m, out, stage, settings) -> dict:
     """The table row of a state after ``stage``."""
     law = get_law(st.law)
     row = dict(file=rel, hash=h, branch=law.branch_name(st.C), law=st.law, C=float(st.C),
-               Ca=float(st.Ca), resolution=str(st.resolution.as_tuple()),
+               Ca=float(st.Ca), resolution=st.resolution.key,
                nodes=int(st.x.shape[0]), node_spacing=out["node_spacing"],
                tau_W_x=float(m.tau_W_x), tau_min=float(m.tau_min), Lc=float(m.Lc),
                C_xy=float(m.C_xy), stage=stage, version=capscale.__version__, **settings,

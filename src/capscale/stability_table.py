@@ -53,7 +53,7 @@ def stability_row(path, k: int = 4, vtk=None, sigma: float | None = None,
         st.to_vtk(vtk, fields=fields)
     lam = r.eigenvalues
     return dict(law=st.law, C=float(st.C), Ca=float(st.Ca),
-                resolution=str(st.resolution.as_tuple()),
+                resolution=st.resolution.key,
                 growth_rate_G=r.growth_rate_G, stable=r.stable,
                 rightmost_re=float(lam[0].real), rightmost_im=float(lam[0].imag),
                 eigenvalues_re=[float(v.real) for v in lam],

@@ -274,3 +274,16 @@ def test_rim_curvature_converges_with_order():
                         / exact - 1))
     rates = np.array(errs[:-1]) / np.array(errs[1:])
     assert np.all(rates > 10), errs
+
+
+def test_resolution_key_matches_the_same_mesh_however_it_is_written():
+    """Resolution.key, the tables' resolution column: one mesh written as a string,
+    a tuple or with a float order has one key, and meshes that differ in any
+    entry (the ring's ratio, the rings, the rim) have different keys."""
+    a = Resolution.parse("10,1,8,1,1,0.2")
+    assert Resolution.parse((10, 1, 8.0, 1.0, 1, 0.2)).key == a.key
+    assert Resolution.parse(",".join(f"{v:g}" for v in a.as_tuple())).key == a.key
+    others = ["10,1,8,1,1,0.35", "10,1,8,1,2,0.2", "12,1,8,1,1,0.2", "10,1,8",
+              "10,1,8,1,1,0.2,2,0.3"]
+    keys = {Resolution.parse(o).key for o in others}
+    assert len(keys) == len(others) and a.key not in keys

@@ -210,8 +210,8 @@ def test_verdict_changes_where_the_top_goes_into_tension_as_the_mesh_is_refined(
     same = V.merge(S[["law", "C", "Ca", "rightmost_re", "resolution"]], on=["law", "C", "Ca"],
                    suffixes=("", "_dataset"))
     # the dataset's own state on its own mesh (the stability table writes the resolution
-    # as str(Resolution.as_tuple()))
-    own = [f.endswith(f"Ca_{Ca:.5f}.npz") and str(Resolution.parse(r).as_tuple()) == d
+    # as Resolution.key)
+    own = [f.endswith(f"Ca_{Ca:.5f}.npz") and Resolution.parse(r).key == d
            for f, Ca, r, d in zip(same["start"], same["Ca"], same["resolution"],
                                   same["resolution_dataset"], strict=True)]
     same = same[np.array(own)]
@@ -365,7 +365,7 @@ def test_committed_stability_table_is_the_solvers_on_the_dataset():
     # data/ring_mode.parquet (the same state, mesh and rate there, absent without rings)
     rings = ring_mode_rows(pd.read_parquet(data_dir() / "ring_mode.parquet"))
     rings = rings[rings["rate"] > 0].assign(resolution=lambda r: [
-        str(Resolution.parse(v).as_tuple()) for v in r["resolution"]])
+        Resolution.parse(v).key for v in r["resolution"]])
     grows = tensed[~tensed["stable"]].merge(rings, on=["law", "C", "Ca", "resolution"],
                                             how="left")
     assert np.allclose(grows["rightmost_re"], grows["ring_mode"], rtol=1e-5), grows

@@ -130,6 +130,12 @@ class Resolution:
             return (*base, self.grade, self.layers, self.ratio)
         return base if self.grade == 1.0 else (*base, self.grade)
 
+    @property
+    def key(self) -> str:
+        """The resolution column of the project's tables: ``str(as_tuple())``,
+        so that rows of two tables, or a row and a state file, match by it."""
+        return str(self.as_tuple())
+
     def admits(self, res: "Resolution") -> bool:
         """Is ``res`` this resolution (the interface a tip policy shares)?"""
         return res == self
