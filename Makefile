@@ -362,9 +362,9 @@ verdict-change-h: $(STAMP)
 ## ring-mode: the hard capsule C = 300 at Ca 15-21, order 10, with the one tip ring of the
 ## dataset's mesh from Ca 16.5 on and without it: a growing tangential mode of the ring's
 ## elements at the tensed states, absent on the mesh without the ring; at Ca 19.5 also
-## the ring at ratio 0.35 and two rings, at Ca 21 orders 8 and 12 on the ring mesh
-## (studies/verdict_change.py -> data/ring_mode.parquet; about 4.5 h on one core, -j2
-## halves it)
+## the ring at ratios 0.1, 0.27 and 0.35 and two rings, at Ca 21 orders 8 and 12 on the
+## ring mesh (studies/verdict_change.py -> data/ring_mode.parquet; about 5.2 h on one
+## core, -j2 halves it)
 RING := NUMBA_NUM_THREADS=1 $(BIN)/python studies/verdict_change.py --k 4 \
     --parquet $(DATA)/ring_mode.parquet
 ring-mode: ring-mode-ring ring-mode-none ring-mode-orders
@@ -372,6 +372,8 @@ ring-mode-ring: $(STAMP)
 	$(RING) --cases skalak:300:19.5,21 --orders 10
 	$(RING) --cases skalak:300:15 --orders 10 --mesh layers=1,ratio=0.2
 	$(RING) --cases skalak:300:19.5 --orders 10 --mesh layers=1,ratio=0.35
+	$(RING) --cases skalak:300:19.5 --orders 10 --mesh layers=1,ratio=0.27
+	$(RING) --cases skalak:300:19.5 --orders 10 --mesh layers=1,ratio=0.1
 	$(RING) --cases skalak:300:19.5 --orders 10 --mesh layers=2,ratio=0.2
 ring-mode-none: $(STAMP)
 	$(RING) --cases skalak:300:15,19.5,21 --orders 10 --mesh layers=0

@@ -35,3 +35,24 @@ def test_the_ring_meshs_own_eigenvalue_is_the_one_the_plain_mesh_lacks():
     assert np.isclose(R.loc[(15.0, 10), "Lc_gap"], 1e-7)
     with pytest.raises(ValueError, match="without rings"):
         ring_mode_rows(T[T["Ca"] == 19.5].iloc[1:])
+
+
+def test_a_ring_mesh_may_have_several_own_eigenvalues_and_they_are_counted():
+    """Ratio 0.1 at C = 300, Ca 19.5 has three eigenvalues the plain mesh lacks; an
+    unshared one below the plain mesh's computed range is not counted as the ring's
+    (the plain mesh did not compute there) and shows in shape_gap instead."""
+    plain = [-3.659, -5.2149, -6.823, -7.3026]
+    T = pd.DataFrame([
+        row(19.5, "10,1,4", plain),
+        row(19.5, "10,1,4,1,1,0.1", [32.59, 13.72, 0.688, -3.6591]),
+        row(19.5, "10,1,4,1,1,0.35", [-3.659, -5.2149, -6.823, -7.3026]),
+        row(19.5, "10,1,4,1,1,0.3", [-3.659, -5.2149, -6.823, -9.0]),
+    ])
+    R = ring_mode_rows(T).set_index("resolution")
+    assert R.loc["10,1,4,1,1,0.1", "ring_modes"] == 3
+    assert R.loc["10,1,4,1,1,0.1", "ring_mode"] == 32.59
+    assert np.isclose(R.loc["10,1,4,1,1,0.1", "shape_gap"], 1e-4 / 7.3026)
+    assert R.loc["10,1,4,1,1,0.35", "ring_modes"] == 0
+    low = R.loc["10,1,4,1,1,0.3"]
+    assert low["ring_modes"] == 0 and np.isnan(low["ring_mode"])
+    assert np.isclose(R.loc["10,1,4,1,1,0.3", "shape_gap"], (9.0 - 7.3026) / 7.3026)

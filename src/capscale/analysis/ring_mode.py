@@ -3,17 +3,18 @@
 The dataset's meshes add geometric rings of elements round the +x tip as the
 edge sharpens (solver/geometry.tip_layers).  The steady state on a ring mesh is
 the one without rings to the solver's tolerance.  Its spectrum need not be: at
-the hard capsule C = 300 from Ca 19.5 on, the ring mesh has one eigenvalue more
-than the mesh without rings, a growing one, whose mode lives on the ring's two
-elements, is tangential and alternates from node to node (book/dynamics.md).
-Which eigenvalue that is follows as for the compressed membrane's mode
-(analysis/wrinkle.py): the largest one the other mesh does not have.
+the hard capsule C = 300 from Ca 19.5 on, the dataset's ring mesh (ratio 0.2)
+has one eigenvalue more than the mesh without rings, a growing one, whose mode
+lives on the ring's two elements, is tangential and alternates from node to
+node (book/dynamics.md); a ring of ratio 0.1 has three.  The ring's own
+eigenvalues are those the ring-free mesh does not have, within the range it
+computed (as for the compressed membrane's mode, analysis/wrinkle.py, but
+against one reference mesh).
 """
 import numpy as np
 import pandas as pd
 
 from ..solver.geometry import Resolution
-from .wrinkle import mesh_mode_rate
 
 SHARED_RELATIVE = 1e-3
 """Two eigenvalues of one state on two meshes within this fraction of the
@@ -31,8 +32,9 @@ def ring_mode_rows(table: pd.DataFrame) -> pd.DataFrame:
     """One row per state (law, C, Ca) and mesh with tip rings in ``table`` (the
     rows of studies/verdict_change.py), compared with the same state on the
     mesh without rings (``plain_resolution``, of order ``plain_order``):
-    ``ring_mode`` the largest eigenvalue the ring-free mesh
-    does not have (NaN if every one is shared), ``rate`` the rightmost, ``plain``
+    ``ring_mode`` the largest eigenvalue the ring-free mesh does not have above
+    its smallest computed one (NaN if there is none), ``ring_modes`` how many
+    there are, ``rate`` the rightmost, ``plain``
     the ring-free mesh's rightmost, ``shape_gap`` the largest relative distance
     of the ring mesh's other eigenvalues from the ring-free mesh's, and
     ``Lc_gap`` the relative difference of L_c; ``layers`` and ``ratio`` are the
@@ -51,14 +53,16 @@ def ring_mode_rows(table: pd.DataFrame) -> pd.DataFrame:
         tol = SHARED_RELATIVE * np.abs(ref).max()
         for r in g[on_rings].itertuples():
             eig = np.sort(np.asarray(r.eigenvalues_re, dtype=float))[::-1]
-            own = mesh_mode_rate(eig, [ref], shared=tol)
-            rest = eig[eig != own] if np.isfinite(own) else eig
-            gap = max(np.abs(ref - v).min() for v in rest) / np.abs(ref).max()
+            apart = np.array([np.abs(ref - v).min() > tol for v in eig]) & (eig > ref.min())
+            own = float(eig[apart].max()) if apart.any() else np.nan
+            rest = eig[~apart]
+            gap = max((np.abs(ref - v).min() for v in rest), default=0.0) / np.abs(ref).max()
             out.append(dict(law=key[0], C=key[1], Ca=key[2], resolution=r.resolution,
                             order=int(r.order), layers=mesh[r.Index].layers,
                             ratio=mesh[r.Index].ratio, plain_resolution=p["resolution"],
                             plain_order=int(p["order"]),
                             tau_min=r.tau_min, Lc=r.Lc, rate=float(eig[0]), ring_mode=own,
+                            ring_modes=int(apart.sum()),
                             plain=float(ref.max()), shape_gap=float(gap),
                             Lc_gap=abs(r.Lc / p["Lc"] - 1.0)))
     return pd.DataFrame(out)
