@@ -73,8 +73,11 @@ def _plain_log_ticks(ax, axes="xy"):
         if (ax.get_xscale() if a == "x" else ax.get_yscale()) != "log":
             continue
         lo, hi = ax.get_xlim() if a == "x" else ax.get_ylim()
-        # a narrow range (less than a decade) gets more labelled ticks
-        subs = (1.0, 2.0, 3.0, 4.0, 5.0, 7.0) if hi / max(lo, 1e-300) < 12 else (1.0, 2.0, 5.0)
+        # a narrow range (less than a decade) gets more labelled ticks, a wide one
+        # (more than three decades) only the powers of ten, so labels do not collide
+        span = hi / max(lo, 1e-300)
+        subs = ((1.0, 2.0, 3.0, 4.0, 5.0, 7.0) if span < 12 else (1.0, 2.0, 5.0) if span < 2e3
+                else (1.0,))
         axis.set_major_locator(LogLocator(base=10, subs=subs))
         axis.set_major_formatter(fmt)
         axis.set_minor_formatter(FuncFormatter(lambda v, _: ""))

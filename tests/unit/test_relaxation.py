@@ -3,7 +3,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from capscale.analysis.relaxation import decay_rates, departure, hard_relaxation_curve
+from capscale.analysis.relaxation import (decay_rates, departure, gap_to_harder,
+                                         hard_relaxation_curve)
 
 
 def table(rows):
@@ -36,3 +37,21 @@ def test_hard_curve_is_fitted_on_the_hard_states_only_and_departures_are_relativ
     assert len(decay_rates(grow)) == len(hard)
     with pytest.raises(ValueError, match="grows"):
         hard_relaxation_curve(grow.assign(rate=-grow["growth_rate_G"] * grow["Ca"]))
+
+
+def test_gap_to_harder_is_relative_at_the_same_length_and_knows_its_interpolation_error():
+    L = np.linspace(1.3, 2.5, 7)
+    hard = [("skalak", 300.0, 1.0, l, -1.2 * l**1.3) for l in L]
+    # the softer branch: 2 % slower at every L_c, one state outside the harder range
+    soft = [("skalak", 100.0, 1.0, l, -0.98 * 1.2 * l**1.3) for l in (1.2, 1.45, 1.9, 2.3)]
+    g = gap_to_harder(decay_rates(table(hard + soft)), 100, 300)
+    assert list(g["Lc"]) == [1.45, 1.9, 2.3]
+    # a power law is a line in log-log: linear interpolation is exact, and so is the spline
+    assert np.allclose(g["gap"], -0.02, atol=1e-12) and (g["interpolation"] < 1e-12).all()
+    # a curved harder branch: the interpolation error is reported, of the size of the
+    # error of linear interpolation between its states
+    bent = [("skalak", 300.0, 1.0, l, -np.exp(np.sin(3 * l))) for l in L]
+    g = gap_to_harder(decay_rates(table(bent + soft)), 100, 300)
+    assert (g["interpolation"] > 1e-4).any()
+    with pytest.raises(ValueError, match=">= 3"):
+        gap_to_harder(decay_rates(table(hard + soft[:2])), 100, 300)

@@ -229,8 +229,9 @@ def test_the_growing_mode_of_the_tensed_hard_states_is_the_tip_rings():
     every eigenvalue but one to 1e-4 of the largest).  Without the ring every state
     decays.  With it, the states from Ca 19.5 on have one eigenvalue that the
     ring-free mesh does not have, and it grows, the faster the larger Ca and the
-    higher the order; on a ring of another ratio (0.35) it is not there, on two rings
-    of the same outer ring it is.
+    higher the order; on a ring of a larger ratio (0.27, 0.35) it is not there, on
+    two rings of the same outer ring it is, and on a ring of ratio 0.1 there are
+    three such eigenvalues, all growing.
     So the growth is the mesh's, not the capsule's: the stability table holds no
     tensed state that grows except one this table shows to be the ring's."""
     import pandas as pd
@@ -267,6 +268,14 @@ def test_the_growing_mode_of_the_tensed_hard_states_is_the_tip_rings():
     # as one does (to 1 %: two runs of one state give the ring's mode to 0.4 %)
     outer = first[first["ratio"] == 0.2]
     assert len(outer) and np.allclose(outer["ring_mode"], o10["ring_mode"].iloc[0], rtol=1e-2)
+    # and on one ring of the dataset's kind, the smaller its ratio (the smaller the tip
+    # square inside it), the more eigenvalues of its own and the faster the fastest;
+    # from some ratio on it has none (the rates of those agree to the shape's modes')
+    one = same[(same["Ca"] == o10["Ca"].min()) & (same["layers"] == 1)].sort_values("ratio")
+    assert len(one) >= 3 and one["ratio"].nunique() == len(one), one
+    assert np.all(np.diff(one["ring_modes"]) <= 0), one
+    assert np.all(np.diff(one["rate"]) <= 1e-4 * one["plain"].abs().max()), one
+    assert one["ring_modes"].iloc[0] > 1 and one["ring_modes"].iloc[-1] == 0, one
 
 
 @pytest.mark.slow
@@ -331,7 +340,7 @@ def test_committed_stability_table_is_the_solvers_on_the_dataset():
     import pandas as pd
 
     from capscale import Resolution
-    from capscale.analysis.relaxation import decay_rates, departure, hard_relaxation_curve
+    from capscale.analysis.relaxation import decay_rates, gap_to_harder
     from capscale.analysis.ring_mode import ring_mode_rows
     from capscale.dataset import data_dir, data_file, select_branch
     from capscale.stability_table import file_hash, stability_row
@@ -370,16 +379,21 @@ def test_committed_stability_table_is_the_solvers_on_the_dataset():
                                             how="left")
     assert np.allclose(grows["rightmost_re"], grows["ring_mode"], rtol=1e-5), grows
     assert (compressed["growth_rate_G"] > 0).all(), compressed[["branch", "Ca"]]
-    # the hard capsules (C >= 100) relax at a rate set by the shear modulus alone: in
-    # units of Gs/(mu a) one power law of L_c for every C (to 3 %); the softer ones
-    # (C = 10, 30) relax more slowly than that curve at the same L_c, never faster
+    # at the same L_c the decay rate (units Gs/(mu a)) rises with C towards the hard
+    # capsules' curve: each branch from C = 5 on relaxes more slowly than the next
+    # harder one, by more than the interpolation along the harder branch can blur; the
+    # gap shrinks as C grows (C = 300 against 1000 is closer than 100 against 300), and
+    # C = 100 leaves the curve steadily as it lengthens.  The power law through C >= 100
+    # describes the curve; it is no bound (C = 100 falls below it at its longest states)
     rate = decay_rates(m.merge(steady[["law", "C", "Ca", "Lc"]]))
     hard = rate[rate["C"] >= 100]
     assert hard["C"].nunique() >= 3 and len(hard) >= 6, hard
-    off = departure(rate, hard_relaxation_curve(rate, C_min=100))
-    assert np.abs(off[rate["C"] >= 100]).max() < 0.03, hard
-    softer = (rate["C"].between(10, 30)).to_numpy()
-    assert softer.sum() >= 4 and (off[softer] < 0.03).all(), rate[softer]
+    chain = [5.0, 10.0, 30.0, 100.0, 300.0, 1000.0]
+    gaps = {(a, b): gap_to_harder(rate, a, b) for a, b in zip(chain[:-1], chain[1:], strict=True)}
+    for g in gaps.values():
+        assert len(g) >= 2 and (g["gap"] < -g["interpolation"]).all(), g
+    assert gaps[300.0, 1000.0]["gap"].abs().max() < gaps[100.0, 300.0]["gap"].abs().min()
+    assert len(gaps[100.0, 300.0]) >= 4 and np.all(np.diff(gaps[100.0, 300.0]["gap"]) < 0)
     r = S.loc[S["seconds"].idxmin()]
     sigma = None if np.isnan(r.sigma) else float(r.sigma)
     row = stability_row(states / r.file, k=int(r.k), sigma=sigma, method=r.method)

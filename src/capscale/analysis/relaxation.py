@@ -3,9 +3,10 @@ along the Skalak branches, and the one curve the hard capsules share.
 
 The stability table gives the rightmost eigenvalue in units of G
 (``growth_rate_G``).  Multiplied by -Ca it is the decay rate in units of
-Gs/(mu a), the membrane's own time scale.  For C >= 100 the decay rates of
-every branch lie on one power law of L_c (book/dynamics.md): the slowest mode
-is set by the shear modulus, and the area modulus has dropped out.
+Gs/(mu a), the membrane's own time scale.  At a given L_c it rises with C
+towards a limit, the hard capsules' curve (book/dynamics.md): the slowest mode
+is then set by the shear modulus, the area modulus having dropped out.  Each
+branch leaves that curve, below it, as it lengthens (:func:`gap_to_harder`).
 """
 import numpy as np
 import pandas as pd
@@ -13,8 +14,9 @@ import pandas as pd
 from .fits import PowerLaw, fit_power_law
 
 HARD = 100.0
-"""The hardness from which the decay rates are one curve of L_c (measured:
-C = 100, 300 and 1000 to 1.6 %; C = 30 leaves it as it lengthens)."""
+"""The hardness from which the power law of :func:`hard_relaxation_curve` is
+fitted (measured on 28 states of C = 100, 300 and 1000: within 5 % of it, and
+C = 100 falls below C = 300 by up to 1.3 % at the same L_c)."""
 
 
 def decay_rates(table: pd.DataFrame) -> pd.DataFrame:
@@ -44,3 +46,27 @@ def hard_relaxation_curve(rates: pd.DataFrame, C_min: float = HARD) -> PowerLaw:
 def departure(rates: pd.DataFrame, curve: PowerLaw) -> np.ndarray:
     """Each state's decay rate relative to the curve at its L_c, minus one."""
     return rates["rate"].to_numpy() / curve(rates["Lc"].to_numpy()) - 1.0
+
+
+def gap_to_harder(rates: pd.DataFrame, C: float, harder: float) -> pd.DataFrame:
+    """The decay rate of branch ``C`` relative to that of the harder branch
+    ``harder`` at the same L_c, minus one, at each state of ``C`` inside the
+    harder branch's range of L_c (``gap``).  The harder rate is interpolated
+    linearly in log-log; ``interpolation`` is how far that is from a cubic
+    spline through the same points (relative), the size of a gap the
+    interpolation cannot tell from zero.  Both branches need >= 3 states."""
+    from scipy.interpolate import CubicSpline
+
+    soft, hard = (rates[np.isclose(rates["C"], c)].sort_values("Lc") for c in (C, harder))
+    if len(soft) < 3 or len(hard) < 3:
+        raise ValueError(f"gap_to_harder needs >= 3 stable states on C = {C:g} and on "
+                         f"C = {harder:g}, got {len(soft)} and {len(hard)}")
+    logL, logr = np.log(hard["Lc"].to_numpy()), np.log(hard["rate"].to_numpy())
+    inside = soft[soft["Lc"].between(hard["Lc"].min(), hard["Lc"].max())]
+    x = np.log(inside["Lc"].to_numpy())
+    linear = np.exp(np.interp(x, logL, logr))
+    cubic = np.exp(CubicSpline(logL, logr)(x))
+    return pd.DataFrame(dict(C=float(C), harder=float(harder), Ca=inside["Ca"].to_numpy(),
+                             Lc=inside["Lc"].to_numpy(),
+                             gap=inside["rate"].to_numpy() / linear - 1.0,
+                             interpolation=np.abs(linear / cubic - 1.0)))
