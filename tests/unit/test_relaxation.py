@@ -1,4 +1,5 @@
-"""The decay rates of the stability table and the hard capsules' one curve."""
+"""The decay rates of the stability table, the hard capsules' curve and the
+gaps between branches."""
 import numpy as np
 import pandas as pd
 import pytest

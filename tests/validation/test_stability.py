@@ -334,9 +334,9 @@ def test_committed_stability_table_is_the_solvers_on_the_dataset():
     1e-6 against the row's largest eigenvalue), and the quickest row recomputed
     gives the same eigenvalues to 1e-6.
     Along C = 1 the least stable mode relaxes ever more slowly as the capsule
-    lengthens, and no state of it is unstable; on the hard branches (C >= 100) its
-    rate in units of Gs/(mu a) is one curve of L_c, which C = 10 and 30 fall below
-    (what book/dynamics.md says)."""
+    lengthens, and no state of it is unstable; in units of Gs/(mu a) its rate at a
+    given L_c rises with C towards the hard capsules' curve, each branch below the
+    next harder one (what book/dynamics.md says)."""
     import pandas as pd
 
     from capscale import Resolution

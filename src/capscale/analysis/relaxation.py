@@ -1,5 +1,5 @@
 """How fast a stable steady state relaxes: the least stable mode's decay rate
-along the Skalak branches, and the one curve the hard capsules share.
+along the Skalak branches, and the curve the hard capsules approach.
 
 The stability table gives the rightmost eigenvalue in units of G
 (``growth_rate_G``).  Multiplied by -Ca it is the decay rate in units of
