@@ -339,7 +339,6 @@ def test_committed_stability_table_is_the_solvers_on_the_dataset():
     next harder one (what book/dynamics.md says)."""
     import pandas as pd
 
-    from capscale import Resolution
     from capscale.analysis.relaxation import decay_rates, gap_to_harder
     from capscale.analysis.ring_mode import ring_mode_rows
     from capscale.dataset import data_dir, data_file, select_branch
@@ -373,8 +372,8 @@ def test_committed_stability_table_is_the_solvers_on_the_dataset():
     # a tensed state may grow only by the tip rings' mode, shown to be the mesh's in
     # data/ring_mode.parquet (the same state, mesh and rate there, absent without rings)
     rings = ring_mode_rows(pd.read_parquet(data_dir() / "ring_mode.parquet"))
-    rings = rings[rings["rate"] > 0].assign(resolution=lambda r: [
-        Resolution.parse(v).key for v in r["resolution"]])
+    rings = rings[rings["rate"] > 0].drop(columns="resolution").rename(
+        columns={"key": "resolution"})
     grows = tensed[~tensed["stable"]].merge(rings, on=["law", "C", "Ca", "resolution"],
                                             how="left")
     assert np.allclose(grows["rightmost_re"], grows["ring_mode"], rtol=1e-5), grows

@@ -37,32 +37,32 @@ def ring_mode_rows(table: pd.DataFrame) -> pd.DataFrame:
     there are, ``rate`` the rightmost, ``plain``
     the ring-free mesh's rightmost, ``shape_gap`` the largest relative distance
     of the ring mesh's other eigenvalues from the ring-free mesh's, and
-    ``Lc_gap`` the relative difference of L_c; ``layers`` and ``ratio`` are the
+    ``Lc_gap`` the relative difference of L_c; ``layers``, ``ratio`` and ``key``
+    (:attr:`Resolution.key`, the stability table's resolution column) are the
     ring mesh's."""
     table = table.reset_index(drop=True)      # by position: labels may repeat
     mesh = table["resolution"].map(Resolution.parse)
     rings = mesh.map(lambda m: m.layers > 0)
     out = []
-    for key, g in table.groupby(["law", "C", "Ca"]):
+    for state, g in table.groupby(["law", "C", "Ca"]):
         on_rings = rings[g.index]
         plain = g[~on_rings]
         if len(plain) != 1:
-            raise ValueError(f"{key}: {len(plain)} meshes without rings (need one)")
+            raise ValueError(f"{state}: {len(plain)} meshes without rings (need one)")
         p = plain.iloc[0]
         ref = np.asarray(p["eigenvalues_re"], dtype=float)
-        tol = SHARED_RELATIVE * np.abs(ref).max()
+        scale = np.abs(ref).max()
         for r in g[on_rings].itertuples():
             eig = np.sort(np.asarray(r.eigenvalues_re, dtype=float))[::-1]
-            apart = np.array([np.abs(ref - v).min() > tol for v in eig]) & (eig > ref.min())
+            dist = np.abs(eig[:, None] - ref[None, :]).min(axis=1)   # to the nearest shared
+            apart = (dist > SHARED_RELATIVE * scale) & (eig > ref.min())
             own = float(eig[apart].max()) if apart.any() else np.nan
-            rest = eig[~apart]
-            gap = max((np.abs(ref - v).min() for v in rest), default=0.0) / np.abs(ref).max()
-            out.append(dict(law=key[0], C=key[1], Ca=key[2], resolution=r.resolution,
-                            order=int(r.order), layers=mesh[r.Index].layers,
-                            ratio=mesh[r.Index].ratio, plain_resolution=p["resolution"],
-                            plain_order=int(p["order"]),
+            m = mesh[r.Index]
+            out.append(dict(law=state[0], C=state[1], Ca=state[2], resolution=r.resolution,
+                            key=m.key, order=int(r.order), layers=m.layers, ratio=m.ratio,
+                            plain_resolution=p["resolution"], plain_order=int(p["order"]),
                             tau_min=r.tau_min, Lc=r.Lc, rate=float(eig[0]), ring_mode=own,
-                            ring_modes=int(apart.sum()),
-                            plain=float(ref.max()), shape_gap=float(gap),
+                            ring_modes=int(apart.sum()), plain=float(ref.max()),
+                            shape_gap=float(dist[~apart].max(initial=0.0) / scale),
                             Lc_gap=abs(r.Lc / p["Lc"] - 1.0)))
     return pd.DataFrame(out)
