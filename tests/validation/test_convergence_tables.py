@@ -22,9 +22,10 @@ PAPER = [("skalak", 0.1), ("skalak", 0.5), ("skalak", 1.0), ("skalak", 5.0),
 SOFT = [("skalak", 0.0), ("skalak", -0.25)]   # beyond the paper (book/softer.md)
 
 ALL = (0.0, np.inf)
-# the branches whose fine re-solves are still running (`make convergence` resumes): each
-# has rows for some of its states only (test_the_partial_branches_are_covered says which
-# are missing)
+# the branches with a state that has no fine row: the fine re-solve stalls where the tip
+# has just gone slack (C = 0.5 at Ca 8.75 after 57 min; C = 1 at 8.5 at max|u|/Ca 2.4e-6,
+# after 77 min), a bending-free tip under compression having no determined shape
+# (book/limits.md; test_only_slack_tips_lack_a_fine_row)
 PARTIAL = [("skalak", 0.5), ("skalak", 1.0)]
 # the issue's targets (issue 10): 1e-5 in the lengths and the area, 1 % in the curvatures
 # and the tensions
@@ -123,12 +124,18 @@ def test_the_table_covers_every_state_of_the_complete_branches(table, dataset, l
     assert len(done) >= 8 and not len(missing), f"{law} C={C:g}: no fine row at Ca {missing}"
 
 
-@pytest.mark.xfail(strict=True, reason="fine re-solves still running: `make convergence`")
 @pytest.mark.parametrize("law,C", PARTIAL)
-def test_the_partial_branches_are_covered(table, dataset, law, C):
+def test_only_slack_tips_lack_a_fine_row(table, dataset, law, C):
+    """Every state whose tip is in tension across the edge (the dataset's
+    tau_W_x > 0) has a converged fine row; the states without one are slack
+    there (tau_W_x < 0), at most one per branch."""
     done, missing = coverage(table, dataset, law, C)
-    assert not len(missing), (f"{law} C={C:g}: {len(done)} states re-solved, "
-                              f"none yet at Ca {missing}")
+    ds = select(dataset, law, C, ALL).set_index("Ca")
+    slack = ds.loc[missing, "tau_W_x"].to_numpy()
+    print(f"{law} C={C:g}: {len(done)} states re-solved; none at Ca {missing} "
+          f"(tau_W_x {slack})")
+    assert len(done) >= 8 and len(missing) <= 1
+    assert (slack < 0).all(), f"no fine row at Ca {missing[slack >= 0]}, whose tip is in tension"
 
 
 def test_every_row_is_converged_and_finer(table, dataset):
