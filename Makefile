@@ -8,7 +8,7 @@ DATA_ABS := $(abspath $(DATA))
 export CAPSCALE_DATA := $(DATA_ABS)
 STAMP   := $(VENV)/.installed
 
-.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-hard edge-curvature convergence-orders convergence-tip reach-table branch-ends branch-end-c05 branch-end-c05-sweep branch-end-c05-fine slack-onset slack-onset-fine tip-spectrum mesh-options quadrature startup folds stability whole-surface compressed-rate verdict-change verdict-change-8 verdict-change-10 verdict-change-12 verdict-change-14 verdict-change-h ring-mode ring-mode-ring ring-mode-none ring-mode-orders figures book clean
+.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-hard edge-curvature convergence-orders convergence-tip reach-table branch-ends branch-end-c05 branch-end-c05-sweep branch-end-c05-fine slack-onset slack-onset-fine tip-spectrum mesh-options quadrature startup folds stability whole-surface compressed-rate verdict-change verdict-change-8 verdict-change-10 verdict-change-12 verdict-change-14 verdict-change-h ring-mode ring-mode-ring ring-mode-none ring-mode-orders ring-mechanism figures book clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -379,6 +379,17 @@ ring-mode-none: $(STAMP)
 	$(RING) --cases skalak:300:15,19.5,21 --orders 10 --mesh layers=0
 ring-mode-orders: $(STAMP)
 	$(RING) --cases skalak:300:21 --orders 8 12
+
+## ring-mechanism: which term of J carries the ring's mode (C = 300, Ca 19.5, order 10, the
+## meshes of ring-mode): the dense approximation P's spectrum, and the negative part of the
+## membrane stiffness and of the single layer on each mesh, on the solver's quadrature rule
+## and on a much finer one (studies/ring_mechanism.py -> data/ring_mechanism.parquet; about
+## 5 min on one core)
+ring-mechanism: $(STAMP)
+	rm -f $(DATA)/ring_mechanism.parquet
+	NUMBA_NUM_THREADS=1 $(BIN)/python studies/ring_mechanism.py --Ca 19.5 --meshes layers=0 \
+	    layers=1,ratio=0.35 layers=1,ratio=0.27 layers=1,ratio=0.2 layers=1,ratio=0.1 \
+	    layers=2,ratio=0.2 --parquet $(DATA)/ring_mechanism.parquet
 
 ## stability: the rightmost octant-symmetric eigenvalues of every STABILITY_EVERY-th state
 ## of each branch (and its last) -> data/stability.parquet (resumable), modes as VTK in

@@ -278,6 +278,78 @@ def test_the_growing_mode_of_the_tensed_hard_states_is_the_tip_rings():
     assert one["ring_modes"].iloc[0] > 1 and one["ring_modes"].iloc[-1] == 0, one
 
 
+def test_the_ring_mode_enters_with_the_shape_derivative():
+    """data/ring_mechanism.parquet (make ring-mechanism), on the meshes of
+    data/ring_mode.parquet at Ca 19.5.  J = P + D, P = Ca E - A K/8pi with the
+    exact K and A at the state (projected), D the shape derivative of the Stokes
+    operator.  On every ring mesh whose membrane stiffness has no more negative
+    directions than the ring-free mesh's, P's rightmost eigenvalues are the
+    ring-free mesh's to 1e-5, also where J has a mode of the ring: that mode comes
+    with D.  The discrete single layer's form diag(a) A has negative eigenvalues,
+    the more the smaller the ring's ratio, mostly on the ring's nodes; a much finer
+    quadrature rule leaves their number, and on the smaller ratios their size,
+    unchanged (a property of the collocation on the ring's elements), while it
+    shrinks the ring-free mesh's."""
+    import pandas as pd
+
+    import capscale
+    from capscale.analysis.ring_mode import ring_mode_rows
+    from capscale.dataset import data_dir
+
+    M = pd.read_parquet(data_dir() / "ring_mechanism.parquet")
+    R = ring_mode_rows(pd.read_parquet(data_dir() / "ring_mode.parquet"))
+    R = R[R["Ca"].isin(M["Ca"]) & (R["order"] == R["plain_order"])]
+    M = M.merge(R[["Ca", "key", "ring_modes"]], on=["Ca", "key"], how="left")
+    M["ring_modes"] = M["ring_modes"].fillna(0)
+    plain = M[M["ring_share"] == 0]
+    assert len(plain) == 1 and M["version"].notna().all(), M
+    plain = plain.iloc[0]
+    ref = np.asarray(plain["P_re"])
+    rings = M[M["ring_share"] > 0]
+    assert len(rings) >= 4 and rings["ring_modes"].notna().all(), M
+    like = rings[rings["stiffness_negative"] == plain["stiffness_negative"]]
+    gap = like["P_re"].map(lambda p: np.abs(np.asarray(p) - ref).max() / np.abs(ref).max())
+    assert (like["ring_modes"] > 0).any() and (gap < 1e-5).all(), pd.concat([like, gap], axis=1)
+    # the ring of the smallest ratio: more negative directions of the stiffness, and P grows
+    # faster than on the ring-free mesh
+    mesh = rings["resolution"].map(capscale.Resolution.parse)
+    rings = rings.assign(ratio=mesh.map(lambda m: m.ratio), layers=mesh.map(lambda m: m.layers))
+    small = rings.loc[rings["ratio"].idxmin()]
+    one = rings[rings["layers"] == 1].sort_values("ratio")
+    assert small["stiffness_negative"] > plain["stiffness_negative"]
+    assert small["P_re"][0] > ref[0] * (1 + 1e-3)
+    # the single layer's negative directions: more as the ratio falls, on the ring
+    for col in ("single_layer_negative", "fine_rule_negative"):
+        assert np.all(np.diff(one[col].to_numpy()) <= 0), one
+        assert one[col].iloc[0] > one[col].iloc[-1] >= plain[col], one
+    assert (one["fine_rule_negative"] == one["single_layer_negative"]).all(), one
+    many = one[one["single_layer_negative"] > plain["single_layer_negative"]]
+    assert len(many) >= 2 and (many["fine_rule_ring_share"] > 1.5 * many["ring_share"]).all(), many
+    # the finer rule shrinks the ring-free mesh's negative eigenvalue, not the small ratios'
+    assert abs(plain["fine_rule_min"]) < 0.2 * abs(plain["single_layer_min"])
+    lowest = one.iloc[:2]
+    assert (lowest["fine_rule_min"].abs() > 0.4 * lowest["single_layer_min"].abs()).all(), lowest
+    assert (lowest["fine_rule_min"].abs() > 5 * abs(plain["fine_rule_min"])).all(), lowest
+
+
+def test_ring_mechanism_table_is_the_studys():
+    """The ring-free row of data/ring_mechanism.parquet, recomputed (about 20 s)."""
+    import pandas as pd
+
+    from capscale.dataset import data_dir
+    from tests.helpers import import_study
+
+    M = pd.read_parquet(data_dir() / "ring_mechanism.parquet")
+    r = M[M["ring_share"] == 0].iloc[0]
+    row = import_study("ring_mechanism").mechanism_row(r.law, r.C, r.Ca, int(r.order),
+                                                       dict(layers=0))
+    assert row["key"] == r.key and row["nodes"] == r.nodes
+    assert np.allclose(row["P_re"], r.P_re, rtol=1e-6)
+    for k in ("stiffness_negative", "single_layer_negative", "fine_rule_negative"):
+        assert row[k] == r[k], k
+    assert np.isclose(row["fine_rule_min"], r.fine_rule_min, rtol=1e-3)
+
+
 @pytest.mark.slow
 def test_ring_mode_table_states_are_the_solvers():
     """The states of data/ring_mode.parquet at its first growing Ca, with and

@@ -1,0 +1,135 @@
+"""Which term of the linearisation carries the tip ring's growing mode.
+
+The ring meshes of the hard capsule C = 300 (make ring-mode, analysis/ring_mode.py)
+have growing eigenvalues of J that the mesh without rings lacks: one on the
+dataset's ring (ratio 0.2), three on a ring of ratio 0.1, none at 0.27 or 0.35.
+J = P + D, with P = P_n (Ca E - A K / 8 pi) - k n g^T / (g . n) the dense
+approximation of solver/stability.py (the exact stiffness K = d(Delta f)/dx and
+the exact single-layer matrix A at the state) and D the shape derivative of the
+Stokes operator, which only the difference products carry.  For each mesh this
+study solves the state (from the dataset's, as make ring-mode does) and records
+
+* P's rightmost eigenvalues: if they are the ring-free mesh's, the ring's mode
+  is in D;
+* the eigenvalues of the symmetric parts of diag(a) K (the discrete energy's
+  Hessian, a the lumped nodal areas) and of diag(a) A (the single layer's
+  dissipation form, a_i G_ij a_j): below zero, the number of each and the
+  smallest relative to the largest, and the share of the negative
+  eigenvectors' norm on the nodes of the ring's elements (the +x face's
+  elements without the tip node).  The single layer of the Stokes equations
+  dissipates, so its exact form is positive; the same count on a much finer
+  quadrature rule (FINE_RULE) tells a quadrature error from a property of the
+  discretisation (collocation at the nodes of stretched elements).
+
+    NUMBA_NUM_THREADS=1 python studies/ring_mechanism.py --Ca 19.5 \\
+        --meshes layers=0 layers=1,ratio=0.1 ... --parquet data/ring_mechanism.parquet
+
+(``make ring-mechanism``: seconds per mesh; no eigen solve of J.)
+"""
+import argparse
+import dataclasses
+
+import numpy as np
+import scipy.linalg as sla
+from convergence_study import write   # studies/ is on the path as a script
+from verdict_change import mesh_changes, study_mesh
+
+import capscale
+from capscale.solver.geometry import Resolution
+from capscale.solver.laws import get_law
+from capscale.solver.problem import Problem
+from capscale.solver.stability import _kinematics, approximate_jacobian
+from capscale.solver.stokes import plan_single_layer, single_layer_matrix
+from capscale.solver.surface import _assemble, all_element_loads, membrane_stiffness
+
+KEY = ("law", "C", "Ca", "resolution")
+RIGHTMOST = 8       # P's eigenvalues kept
+# the finer single-layer rule: polar order 40 (default order + 5 = 15 at order 10), 60
+# upsampled points per direction, polar and upsampled tiers out to 0.8 and 1.5 element
+# diameters (0.2 and 0.6)
+FINE_RULE = dict(q=40, q_up=60, near=1.5, polar=0.8)
+
+
+def nodal_areas(prob: Problem, x: np.ndarray) -> np.ndarray:
+    """The lumped nodal areas a (the divisor of membrane_traction)."""
+    mesh = prob.mesh
+    xe = np.ascontiguousarray(mesh.gather(x))
+    Fe, ae = all_element_loads(xe, prob.ref.Ginv, prob.ref.sqrtG, mesh.D, mesh.wq,
+                               get_law(prob.law).kernel_id, float(prob.C))
+    return _assemble(mesh, Fe, ae)[1]
+
+
+def ring_nodes(mesh) -> np.ndarray:
+    """Bool (nn,): nodes of the ring's elements, the +x face's elements that do
+    not hold the tip node (none on a mesh without rings)."""
+    tip = mesh.node_of("tip")
+    on = np.zeros(mesh.n_nodes, dtype=bool)
+    for e in range(mesh.n_elements):
+        if mesh.face[e] == 0 and tip not in mesh.conn[e]:
+            on[mesh.conn[e].ravel()] = True
+    return on
+
+
+def negative_part(M: np.ndarray, where: np.ndarray):
+    """(count, smallest / largest, share of the norm on ``where``) of the
+    negative eigenvalues of the symmetric part of M."""
+    w, V = sla.eigh(0.5 * (M + M.T))
+    neg = w < 0
+    share = float(np.mean(np.sum(V[where][:, neg] ** 2, axis=0))) if neg.any() else np.nan
+    return int(neg.sum()), float(w[0] / w[-1]), share
+
+
+def mechanism_row(law, C, Ca, order, changes) -> dict:
+    start, start_file, res = study_mesh(law, C, Ca, order, changes)
+    st = capscale.solve(law, C, Ca, resolution=res, initial=start)
+    if not st.converged:
+        raise RuntimeError(f"no steady state on {res}: {st.reason}")
+    prob = Problem.make(st.law, st.C, st.Ca, st.resolution, st.quadrature)
+    x = np.asarray(st.x, dtype=float)
+    kin = _kinematics(prob, x)
+    free = kin.free
+    A = single_layer_matrix(prob.mesh, x, kin.plan)
+    P = approximate_jacobian(prob, x, kin, A)
+    lam = np.linalg.eigvals(P)
+    lam = lam[np.argsort(-lam.real)][:RIGHTMOST]
+    K = membrane_stiffness(prob.mesh, prob.ref, x, prob.law, prob.C).toarray()
+    a = np.repeat(nodal_areas(prob, x), 3)[free]
+    ring = np.repeat(ring_nodes(prob.mesh), 3)[free]
+    nK, minK, shareK = negative_part(a[:, None] * K[np.ix_(free, free)], ring)
+    nA, minA, shareA = negative_part(a[:, None] * A[np.ix_(free, free)], ring)
+    fine = plan_single_layer(prob.mesh, x, dataclasses.replace(prob.rule, **FINE_RULE))
+    Af = single_layer_matrix(prob.mesh, x, fine)
+    nF, minF, shareF = negative_part(a[:, None] * Af[np.ix_(free, free)], ring)
+    return dict(law=st.law, C=st.C, Ca=st.Ca, order=order, resolution=res,
+                key=Resolution.parse(res).key, start=start_file, nodes=prob.mesh.n_nodes,
+                ring_share=float(ring.mean()), residual=float(st.residual),
+                P_re=[float(v.real) for v in lam], P_im=[float(v.imag) for v in lam],
+                stiffness_negative=nK, stiffness_min=minK, stiffness_ring_share=shareK,
+                single_layer_negative=nA, single_layer_min=minA,
+                single_layer_ring_share=shareA, fine_rule_negative=nF, fine_rule_min=minF,
+                fine_rule_ring_share=shareF, version=capscale.__version__)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--case", default="skalak:300", help="law:C")
+    ap.add_argument("--Ca", type=float, nargs="+", default=[19.5])
+    ap.add_argument("--order", type=int, default=10)
+    ap.add_argument("--meshes", nargs="+", default=["layers=0"],
+                    help="resolution changes from the dataset state's, one mesh each")
+    ap.add_argument("--parquet", required=True)
+    args = ap.parse_args()
+    law, C = args.case.split(":")
+    for Ca in args.Ca:
+        for text in args.meshes:
+            row = mechanism_row(law, float(C), Ca, args.order, mesh_changes(text))
+            print(f"{law} C={C} Ca={Ca:g} {row['resolution']}: P "
+                  f"{np.round(row['P_re'][:4], 3)}; negative sym(aK) {row['stiffness_negative']}, "
+                  f"sym(aA) {row['single_layer_negative']} "
+                  f"(on the ring {row['single_layer_ring_share']:.2f}; finer rule "
+                  f"{row['fine_rule_negative']})", flush=True)
+            write([row], args.parquet, True, key=KEY)
+
+
+if __name__ == "__main__":
+    main()
