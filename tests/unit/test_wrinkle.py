@@ -2,7 +2,7 @@
 import numpy as np
 import pandas as pd
 
-from capscale.analysis.wrinkle import mesh_mode_rate, mesh_mode_rates
+from capscale.analysis.wrinkle import mesh_mode_rate, mesh_mode_rates, unshared
 
 
 def test_the_mesh_mode_is_the_largest_eigenvalue_no_other_mesh_has():
@@ -12,6 +12,16 @@ def test_the_mesh_mode_is_the_largest_eigenvalue_no_other_mesh_has():
     assert mesh_mode_rate(coarse, [fine]) == -0.0645
     assert mesh_mode_rate(fine, [coarse]) == -0.0368
     assert np.isnan(mesh_mode_rate(shape, [shape]))
+
+
+def test_an_eigenvalue_below_the_other_meshes_computed_range_is_not_the_meshs_own():
+    """The rightmost few are computed on each mesh: one below all of another mesh's
+    may be a mode that mesh did not reach."""
+    other = [-0.05, -0.07]
+    e = [-0.05 + 1e-6, -0.06, -0.07, -0.09]
+    assert unshared(e, [other]).tolist() == [False, True, False, False]
+    assert np.isnan(mesh_mode_rate([-0.05, -0.09], [other]))
+    assert unshared(e, [other], shared=0.02).tolist() == [False] * 4
 
 
 def test_rates_of_a_table_need_a_second_mesh():

@@ -8,13 +8,14 @@ has one eigenvalue more than the mesh without rings, a growing one, whose mode
 lives on the ring's two elements, is tangential and alternates from node to
 node (book/dynamics.md); a ring of ratio 0.1 has three.  The ring's own
 eigenvalues are those the ring-free mesh does not have, within the range it
-computed (as for the compressed membrane's mode, analysis/wrinkle.py, but
-against one reference mesh).
+computed (analysis/wrinkle.unshared, as for the compressed membrane's mode,
+but against one reference mesh and with a tolerance relative to its spectrum).
 """
 import numpy as np
 import pandas as pd
 
 from ..solver.geometry import Resolution
+from .wrinkle import unshared
 
 SHARED_RELATIVE = 1e-3
 """Two eigenvalues of one state on two meshes within this fraction of the
@@ -54,8 +55,8 @@ def ring_mode_rows(table: pd.DataFrame) -> pd.DataFrame:
         scale = np.abs(ref).max()
         for r in g[on_rings].itertuples():
             eig = np.sort(np.asarray(r.eigenvalues_re, dtype=float))[::-1]
+            apart = unshared(eig, [ref], SHARED_RELATIVE * scale)
             dist = np.abs(eig[:, None] - ref[None, :]).min(axis=1)   # to the nearest shared
-            apart = (dist > SHARED_RELATIVE * scale) & (eig > ref.min())
             own = float(eig[apart].max()) if apart.any() else np.nan
             m = mesh[r.Index]
             out.append(dict(law=state[0], C=state[1], Ca=state[2], resolution=r.resolution,

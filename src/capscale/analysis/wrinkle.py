@@ -18,14 +18,24 @@ the mesh's mode moves by 4e-3 or more from one order to the next; a smooth mode
 and the mesh's may still come within 1e-3 of each other (C = 0, Ca = 0.565)."""
 
 
-def mesh_mode_rate(eigenvalues, others, shared: float = SHARED) -> float:
-    """The largest of ``eigenvalues`` (real parts) within ``shared`` of none of
-    the eigenvalues of the other meshes (``others``: a list of arrays); NaN if
-    every one is shared."""
+def unshared(eigenvalues, others, shared: float = SHARED) -> np.ndarray:
+    """Bool mask over ``eigenvalues`` (real parts): those within ``shared`` of
+    none of the eigenvalues of the other meshes (``others``: a list of arrays)
+    and above the smallest of those.  Below it the other meshes computed
+    nothing, so an eigenvalue there may be one they did not reach rather than
+    one they lack (the rightmost few are computed on each mesh)."""
+    e = np.asarray(eigenvalues, dtype=float)
     other = np.concatenate([np.asarray(o, dtype=float) for o in others])
-    own = [v for v in np.sort(np.asarray(eigenvalues, dtype=float))[::-1]
-           if not np.any(np.abs(other - v) <= shared)]
-    return float(own[0]) if own else np.nan
+    dist = np.abs(e[:, None] - other[None, :]).min(axis=1)
+    return (dist > shared) & (e > other.min())
+
+
+def mesh_mode_rate(eigenvalues, others, shared: float = SHARED) -> float:
+    """The largest of ``eigenvalues`` that the other meshes lack
+    (:func:`unshared`); NaN if there is none."""
+    e = np.asarray(eigenvalues, dtype=float)
+    own = e[unshared(e, others, shared)]
+    return float(own.max()) if own.size else np.nan
 
 
 def mesh_mode_rates(table: pd.DataFrame, shared: float = SHARED) -> pd.Series:
