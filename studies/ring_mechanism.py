@@ -9,17 +9,21 @@ the exact single-layer matrix A at the state) and D the shape derivative of the
 Stokes operator, which only the difference products carry.  For each mesh this
 study solves the state (from the dataset's, as make ring-mode does) and records
 
-* P's rightmost eigenvalues: if they are the ring-free mesh's, the ring's mode
-  is in D;
+* the rightmost eigenvalues of the load term -A K / 8 pi (volume held), with the
+  share of each mode's norm on the nodes of the ring's elements (the +x face's
+  elements without the tip node): an eigenvalue the ring-free mesh lacks, living
+  on the ring, is the ring's mode in that term; the same with A on a much finer
+  quadrature rule (FINE_RULE), with K's skew part (in the a-weighted form)
+  dropped, and the largest with A's dropped;
+* P's rightmost eigenvalues;
 * the eigenvalues of the symmetric parts of diag(a) K (the discrete energy's
   Hessian, a the lumped nodal areas) and of diag(a) A (the single layer's
   dissipation form, a_i G_ij a_j): below zero, the number of each and the
   smallest relative to the largest, and the share of the negative
-  eigenvectors' norm on the nodes of the ring's elements (the +x face's
-  elements without the tip node).  The single layer of the Stokes equations
-  dissipates, so its exact form is positive; the same count on a much finer
-  quadrature rule (FINE_RULE) tells a quadrature error from a property of the
-  discretisation (collocation at the nodes of stretched elements).
+  eigenvectors' norm on the ring's nodes.  The single layer of the Stokes
+  equations dissipates, so its exact form is positive; the same count on the
+  finer rule tells a quadrature error from a property of the discretisation
+  (collocation at the nodes of stretched elements).
 
     NUMBA_NUM_THREADS=1 python studies/ring_mechanism.py --Ca 19.5 \\
         --meshes layers=0 layers=1,ratio=0.1 ... --parquet data/ring_mechanism.parquet
@@ -40,7 +44,8 @@ from capscale.solver.laws import get_law
 from capscale.solver.problem import Problem
 from capscale.solver.stability import _kinematics, approximate_jacobian
 from capscale.solver.stokes import plan_single_layer, single_layer_matrix
-from capscale.solver.surface import _assemble, all_element_loads, membrane_stiffness
+from capscale.solver.surface import (_assemble, all_element_loads, element_geometry,
+                                    membrane_stiffness, nodal_normals, volume_gradient)
 
 KEY = ("law", "C", "Ca", "resolution")
 RIGHTMOST = 8       # P's eigenvalues kept
@@ -79,6 +84,24 @@ def negative_part(M: np.ndarray, where: np.ndarray):
     return int(neg.sum()), float(w[0] / w[-1]), share
 
 
+def projected(prob: Problem, x: np.ndarray, kin, J: np.ndarray) -> np.ndarray:
+    """J with the volume held, as approximate_jacobian holds it."""
+    free = kin.free
+    n = nodal_normals(prob.mesh, element_geometry(prob.mesh, x)[3]).ravel()[free]
+    g = volume_gradient(prob.mesh, x).ravel()[free]
+    gn = float(g @ n)
+    return J - np.outer(n, g @ J) / gn - kin.volume_relaxation * np.outer(n, g) / gn
+
+
+def rightmost(M: np.ndarray, where: np.ndarray, k: int = RIGHTMOST):
+    """The k rightmost eigenvalues of M (real parts) and the share of each
+    eigenvector's norm on ``where``."""
+    w, V = np.linalg.eig(M)
+    o = np.argsort(-w.real)[:k]
+    V = np.abs(V[:, o]) ** 2
+    return [float(v) for v in w[o].real], [float(s) for s in V[where].sum(0) / V.sum(0)]
+
+
 def mechanism_row(law, C, Ca, order, changes) -> dict:
     start, start_file, res = study_mesh(law, C, Ca, order, changes)
     st = capscale.solve(law, C, Ca, resolution=res, initial=start)
@@ -92,18 +115,28 @@ def mechanism_row(law, C, Ca, order, changes) -> dict:
     P = approximate_jacobian(prob, x, kin, A)
     lam = np.linalg.eigvals(P)
     lam = lam[np.argsort(-lam.real)][:RIGHTMOST]
-    K = membrane_stiffness(prob.mesh, prob.ref, x, prob.law, prob.C).toarray()
+    K = membrane_stiffness(prob.mesh, prob.ref, x, prob.law, prob.C).toarray()[np.ix_(free, free)]
+    A = A[np.ix_(free, free)]
+    fine = plan_single_layer(prob.mesh, x, dataclasses.replace(prob.rule, **FINE_RULE))
+    Af = single_layer_matrix(prob.mesh, x, fine)[np.ix_(free, free)]
     a = np.repeat(nodal_areas(prob, x), 3)[free]
     ring = np.repeat(ring_nodes(prob.mesh), 3)[free]
-    nK, minK, shareK = negative_part(a[:, None] * K[np.ix_(free, free)], ring)
-    nA, minA, shareA = negative_part(a[:, None] * A[np.ix_(free, free)], ring)
-    fine = plan_single_layer(prob.mesh, x, dataclasses.replace(prob.rule, **FINE_RULE))
-    Af = single_layer_matrix(prob.mesh, x, fine)
-    nF, minF, shareF = negative_part(a[:, None] * Af[np.ix_(free, free)], ring)
+    H, S = a[:, None] * K, a[:, None] * A
+    Ks = 0.5 * (H + H.T) / a[:, None]           # K with its a-weighted skew part dropped
+    As = 0.5 * (S + S.T) / a[:, None]           # A likewise
+    load, load_ring = rightmost(projected(prob, x, kin, -A @ K / (8 * np.pi)), ring)
+    load_fine, _ = rightmost(projected(prob, x, kin, -Af @ K / (8 * np.pi)), ring)
+    load_Ksym, _ = rightmost(projected(prob, x, kin, -A @ Ks / (8 * np.pi)), ring)
+    load_Asym, _ = rightmost(projected(prob, x, kin, -As @ K / (8 * np.pi)), ring, 1)
+    nK, minK, shareK = negative_part(H, ring)
+    nA, minA, shareA = negative_part(S, ring)
+    nF, minF, shareF = negative_part(a[:, None] * Af, ring)
     return dict(law=st.law, C=st.C, Ca=st.Ca, order=order, resolution=res,
                 key=Resolution.parse(res).key, start=start_file, nodes=prob.mesh.n_nodes,
                 ring_share=float(ring.mean()), residual=float(st.residual),
                 P_re=[float(v.real) for v in lam], P_im=[float(v.imag) for v in lam],
+                load_re=load, load_ring=load_ring, load_fine_re=load_fine,
+                load_Ksym_re=load_Ksym, load_Asym_max=load_Asym[0],
                 stiffness_negative=nK, stiffness_min=minK, stiffness_ring_share=shareK,
                 single_layer_negative=nA, single_layer_min=minA,
                 single_layer_ring_share=shareA, fine_rule_negative=nF, fine_rule_min=minF,
@@ -123,8 +156,10 @@ def main():
     for Ca in args.Ca:
         for text in args.meshes:
             row = mechanism_row(law, float(C), Ca, args.order, mesh_changes(text))
-            print(f"{law} C={C} Ca={Ca:g} {row['resolution']}: P "
-                  f"{np.round(row['P_re'][:4], 3)}; negative sym(aK) {row['stiffness_negative']}, "
+            print(f"{law} C={C} Ca={Ca:g} {row['resolution']}: load term "
+                  f"{np.round(row['load_re'][:4], 3)} (on the ring "
+                  f"{np.round(row['load_ring'][:4], 2)}); negative sym(aK) "
+                  f"{row['stiffness_negative']}, "
                   f"sym(aA) {row['single_layer_negative']} "
                   f"(on the ring {row['single_layer_ring_share']:.2f}; finer rule "
                   f"{row['fine_rule_negative']})", flush=True)

@@ -278,22 +278,22 @@ def test_the_growing_mode_of_the_tensed_hard_states_is_the_tip_rings():
     assert one["ring_modes"].iloc[0] > 1 and one["ring_modes"].iloc[-1] == 0, one
 
 
-def test_the_ring_mode_enters_with_the_shape_derivative():
+def test_the_ring_mode_is_in_the_load_term_and_is_no_quadrature_error():
     """data/ring_mechanism.parquet (make ring-mechanism), on the meshes of
-    data/ring_mode.parquet at Ca 19.5.  J = P + D, P = Ca E - A K/8pi with the
-    exact K and A at the state (projected), D the shape derivative of the Stokes
-    operator.  On every ring mesh whose membrane stiffness has no more negative
-    directions than the ring-free mesh's, P's rightmost eigenvalues are the
-    ring-free mesh's to 1e-5, also where J has a mode of the ring: that mode comes
-    with D.  The discrete single layer's form diag(a) A has negative eigenvalues,
-    the more the smaller the ring's ratio, mostly on the ring's nodes; a much finer
-    quadrature rule leaves their number, and on the smaller ratios their size,
-    unchanged (a property of the collocation on the ring's elements), while it
+    data/ring_mode.parquet at Ca 19.5.  The load term -A K/8pi of J (volume held;
+    K the exact stiffness, A the single layer at the state) has an eigenvalue that
+    the ring-free mesh's lacks, its mode on the ring's nodes, on exactly the ring
+    meshes where J has a mode of the ring.  The largest such eigenvalue stays
+    within 1 % with A on a much finer quadrature rule and with K's skew part
+    dropped.  The single layer's form diag(a) A has negative directions, the more
+    the smaller the ring's ratio, mostly on the ring's nodes; the finer rule
+    leaves their number, and on the smaller ratios much of their size, while it
     shrinks the ring-free mesh's."""
     import pandas as pd
 
     import capscale
-    from capscale.analysis.ring_mode import ring_mode_rows
+    from capscale.analysis.ring_mode import SHARED_RELATIVE, ring_mode_rows
+    from capscale.analysis.wrinkle import unshared
     from capscale.dataset import data_dir
 
     M = pd.read_parquet(data_dir() / "ring_mechanism.parquet")
@@ -304,21 +304,24 @@ def test_the_ring_mode_enters_with_the_shape_derivative():
     plain = M[M["ring_share"] == 0]
     assert len(plain) == 1 and M["version"].notna().all(), M
     plain = plain.iloc[0]
-    ref = np.asarray(plain["P_re"])
+    ref = np.asarray(plain["load_re"])
+    mesh = M["resolution"].map(capscale.Resolution.parse)
+    M = M.assign(ratio=mesh.map(lambda m: m.ratio), layers=mesh.map(lambda m: m.layers))
     rings = M[M["ring_share"] > 0]
-    assert len(rings) >= 4 and rings["ring_modes"].notna().all(), M
-    like = rings[rings["stiffness_negative"] == plain["stiffness_negative"]]
-    gap = like["P_re"].map(lambda p: np.abs(np.asarray(p) - ref).max() / np.abs(ref).max())
-    assert (like["ring_modes"] > 0).any() and (gap < 1e-5).all(), pd.concat([like, gap], axis=1)
-    # the ring of the smallest ratio: more negative directions of the stiffness, and P grows
-    # faster than on the ring-free mesh
-    mesh = rings["resolution"].map(capscale.Resolution.parse)
-    rings = rings.assign(ratio=mesh.map(lambda m: m.ratio), layers=mesh.map(lambda m: m.layers))
-    small = rings.loc[rings["ratio"].idxmin()]
-    one = rings[rings["layers"] == 1].sort_values("ratio")
-    assert small["stiffness_negative"] > plain["stiffness_negative"]
-    assert small["P_re"][0] > ref[0] * (1 + 1e-3)
+    assert len(rings) >= 4 and (rings["ring_modes"] > 0).any() and (rings["ring_modes"] == 0).any()
+    for r in rings.itertuples():
+        load = np.asarray(r.load_re)
+        own = unshared(load, [ref], SHARED_RELATIVE * np.abs(ref).max())
+        assert own.any() == (r.ring_modes > 0), (r.resolution, load, ref)
+        if not own.any():
+            continue
+        top = load[own].max()
+        assert np.asarray(r.load_ring)[own].min() > 0.8, (r.resolution, r.load_ring)
+        for variant in (r.load_fine_re, r.load_Ksym_re):
+            near = np.asarray(variant)[np.abs(np.asarray(variant) - top).argmin()]
+            assert abs(near - top) < 1e-2 * abs(top), (r.resolution, top, variant)
     # the single layer's negative directions: more as the ratio falls, on the ring
+    one = rings[rings["layers"] == 1].sort_values("ratio")
     for col in ("single_layer_negative", "fine_rule_negative"):
         assert np.all(np.diff(one[col].to_numpy()) <= 0), one
         assert one[col].iloc[0] > one[col].iloc[-1] >= plain[col], one
@@ -345,6 +348,7 @@ def test_ring_mechanism_table_is_the_studys():
                                                        dict(layers=0))
     assert row["key"] == r.key and row["nodes"] == r.nodes
     assert np.allclose(row["P_re"], r.P_re, rtol=1e-6)
+    assert np.allclose(row["load_re"], r.load_re, rtol=1e-6)
     for k in ("stiffness_negative", "single_layer_negative", "fine_rule_negative"):
         assert row[k] == r[k], k
     assert np.isclose(row["fine_rule_min"], r.fine_rule_min, rtol=1e-3)
