@@ -40,28 +40,17 @@ from verdict_change import mesh_changes, study_mesh
 
 import capscale
 from capscale.solver.geometry import Resolution
-from capscale.solver.laws import get_law
 from capscale.solver.problem import Problem
-from capscale.solver.stability import _kinematics, approximate_jacobian
+from capscale.solver.stability import approximate_jacobian, jacobian_operator, volume_held
 from capscale.solver.stokes import plan_single_layer, single_layer_matrix
-from capscale.solver.surface import (_assemble, all_element_loads, element_geometry,
-                                    membrane_stiffness, nodal_normals, volume_gradient)
+from capscale.solver.surface import membrane_stiffness, nodal_areas
 
 KEY = ("law", "C", "Ca", "resolution")
-RIGHTMOST = 8       # P's eigenvalues kept
+RIGHTMOST = 8       # eigenvalues kept of P and of the load term
 # the finer single-layer rule: polar order 40 (default order + 5 = 15 at order 10), 60
 # upsampled points per direction, polar and upsampled tiers out to 0.8 and 1.5 element
 # diameters (0.2 and 0.6)
 FINE_RULE = dict(q=40, q_up=60, near=1.5, polar=0.8)
-
-
-def nodal_areas(prob: Problem, x: np.ndarray) -> np.ndarray:
-    """The lumped nodal areas a (the divisor of membrane_traction)."""
-    mesh = prob.mesh
-    xe = np.ascontiguousarray(mesh.gather(x))
-    Fe, ae = all_element_loads(xe, prob.ref.Ginv, prob.ref.sqrtG, mesh.D, mesh.wq,
-                               get_law(prob.law).kernel_id, float(prob.C))
-    return _assemble(mesh, Fe, ae)[1]
 
 
 def ring_nodes(mesh) -> np.ndarray:
@@ -84,15 +73,6 @@ def negative_part(M: np.ndarray, where: np.ndarray):
     return int(neg.sum()), float(w[0] / w[-1]), share
 
 
-def projected(prob: Problem, x: np.ndarray, kin, J: np.ndarray) -> np.ndarray:
-    """J with the volume held, as approximate_jacobian holds it."""
-    free = kin.free
-    n = nodal_normals(prob.mesh, element_geometry(prob.mesh, x)[3]).ravel()[free]
-    g = volume_gradient(prob.mesh, x).ravel()[free]
-    gn = float(g @ n)
-    return J - np.outer(n, g @ J) / gn - kin.volume_relaxation * np.outer(n, g) / gn
-
-
 def rightmost(M: np.ndarray, where: np.ndarray, k: int = RIGHTMOST):
     """The k rightmost eigenvalues of M (real parts) and the share of each
     eigenvector's norm on ``where``."""
@@ -109,7 +89,7 @@ def mechanism_row(law, C, Ca, order, changes) -> dict:
         raise RuntimeError(f"no steady state on {res}: {st.reason}")
     prob = Problem.make(st.law, st.C, st.Ca, st.resolution, st.quadrature)
     x = np.asarray(st.x, dtype=float)
-    kin = _kinematics(prob, x)
+    _, kin = jacobian_operator(prob, x)      # the Kinematics of the stability solver
     free = kin.free
     A = single_layer_matrix(prob.mesh, x, kin.plan)
     P = approximate_jacobian(prob, x, kin, A)
@@ -119,15 +99,15 @@ def mechanism_row(law, C, Ca, order, changes) -> dict:
     A = A[np.ix_(free, free)]
     fine = plan_single_layer(prob.mesh, x, dataclasses.replace(prob.rule, **FINE_RULE))
     Af = single_layer_matrix(prob.mesh, x, fine)[np.ix_(free, free)]
-    a = np.repeat(nodal_areas(prob, x), 3)[free]
+    a = np.repeat(nodal_areas(prob.mesh, x), 3)[free]
     ring = np.repeat(ring_nodes(prob.mesh), 3)[free]
     H, S = a[:, None] * K, a[:, None] * A
     Ks = 0.5 * (H + H.T) / a[:, None]           # K with its a-weighted skew part dropped
     As = 0.5 * (S + S.T) / a[:, None]           # A likewise
-    load, load_ring = rightmost(projected(prob, x, kin, -A @ K / (8 * np.pi)), ring)
-    load_fine, _ = rightmost(projected(prob, x, kin, -Af @ K / (8 * np.pi)), ring)
-    load_Ksym, _ = rightmost(projected(prob, x, kin, -A @ Ks / (8 * np.pi)), ring)
-    load_Asym, _ = rightmost(projected(prob, x, kin, -As @ K / (8 * np.pi)), ring, 1)
+    load, load_ring = rightmost(volume_held(prob, x, kin, -A @ K / (8 * np.pi)), ring)
+    load_fine, _ = rightmost(volume_held(prob, x, kin, -Af @ K / (8 * np.pi)), ring)
+    load_Ksym, _ = rightmost(volume_held(prob, x, kin, -A @ Ks / (8 * np.pi)), ring)
+    load_Asym, _ = rightmost(volume_held(prob, x, kin, -As @ K / (8 * np.pi)), ring, 1)
     nK, minK, shareK = negative_part(H, ring)
     nA, minA, shareA = negative_part(S, ring)
     nF, minF, shareF = negative_part(a[:, None] * Af, ring)

@@ -76,3 +76,18 @@ def test_isotropic_inflation_load_is_laplace_spectrally():
     assert errs[-1] < 1e-7
     # > 20x per two orders: exponential convergence in the order
     assert_convergence([6, 8, 10, 12], errs, -1.5, name="Laplace load, relative")
+
+
+def test_nodal_areas_are_the_loads_divisor_and_add_up_to_the_octant(mesh8, ref8):
+    """surface.nodal_areas: the lumped areas that membrane_traction divides the
+    virtual-work loads by, whose sum is an eighth of the surface."""
+    from capscale.solver.membrane import get_law
+    from capscale.solver.surface import _assemble, all_element_loads, area_volume, nodal_areas
+
+    x = ellipsoid(mesh8, 1.4, 0.9, 0.8)
+    a = nodal_areas(mesh8, x)
+    xe = np.ascontiguousarray(mesh8.gather(x))
+    _, ae = all_element_loads(xe, ref8.Ginv, ref8.sqrtG, mesh8.D, mesh8.wq,
+                              get_law("skalak").kernel_id, 1.0)
+    assert np.allclose(a, _assemble(mesh8, np.zeros(ae.shape + (3,)), ae)[1], rtol=1e-13)
+    assert np.isclose(a.sum(), area_volume(mesh8, x)[0] / 8, rtol=1e-10)

@@ -191,14 +191,19 @@ def approximate_jacobian(prob: Problem, x: np.ndarray, kin: Kinematics,
     """P_n (Ca E - A K/8pi) - k n g^T/(g.n) on the free coordinates: J without
     the shape derivative of the Stokes operator (the GMRES preconditioner);
     A the single-layer matrix at x (assembled when not given)."""
-    mesh = prob.mesh
-    free = mesh.free.ravel()
     if A is None:
-        A = single_layer_matrix(mesh, x, kin.plan)
-    Ju = elastic_jacobian(prob, x, A)
-    _, _, _, nrm, _ = element_geometry(mesh, x)
-    n = nodal_normals(mesh, nrm).ravel()[free]
-    g = volume_gradient(mesh, x).ravel()[free]
+        A = single_layer_matrix(prob.mesh, x, kin.plan)
+    return volume_held(prob, x, kin, elastic_jacobian(prob, x, A))
+
+
+def volume_held(prob: Problem, x: np.ndarray, kin: Kinematics, Ju: np.ndarray) -> np.ndarray:
+    """A dense rate Jacobian Ju on the free coordinates with the volume held as
+    the Kinematics holds it: P_n Ju - k n g^T/(g.n) (n the nodal normals, g =
+    dV/dx, k the volume relaxation)."""
+    free = prob.mesh.free.ravel()
+    _, _, _, nrm, _ = element_geometry(prob.mesh, x)
+    n = nodal_normals(prob.mesh, nrm).ravel()[free]
+    g = volume_gradient(prob.mesh, x).ravel()[free]
     gn = float(g @ n)
     return Ju - np.outer(n, g @ Ju) / gn - kin.volume_relaxation * np.outer(n, g) / gn
 

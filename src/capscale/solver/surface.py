@@ -56,6 +56,16 @@ def element_geometry(mesh: OctantMesh, x: np.ndarray):
     return xe, t1, t2, nrm / J[..., None], J
 
 
+def nodal_areas(mesh: OctantMesh, x: np.ndarray) -> np.ndarray:
+    """The lumped (GLL) area of each octant node at the shape x, (nn,): the
+    divisor that turns :func:`membrane_traction`'s nodal loads into loads per
+    area, and the weight of the single layer's columns."""
+    J = element_geometry(mesh, x)[4]
+    a = np.zeros(mesh.n_nodes)
+    np.add.at(a, mesh.conn.ravel(), (mesh.wq[:, None] * mesh.wq[None, :] * J).ravel())
+    return a
+
+
 def nodal_normals(mesh: OctantMesh, normals_e: np.ndarray) -> np.ndarray:
     """Average of the element normals at shared nodes, projected on symmetry
     planes and normalised."""
