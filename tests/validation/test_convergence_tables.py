@@ -82,7 +82,7 @@ def changes(table):
 def test_quoted_bounds_hold(changes, law, C, ca_range, columns, bound):
     d = select(changes, law, C, ca_range)
     if not len(d) and (law, C) in PARTIAL:
-        pytest.skip(f"no fine row of {law} C={C:g} yet (test_the_partial_branches_are_covered)")
+        pytest.skip(f"no fine row of {law} C={C:g} yet (test_only_slack_tips_lack_a_fine_row)")
     assert len(d), f"no rows of {law} C={C}"
     rel = d[[f"{k}_rel" for k in columns]]
     print(pd.concat([d[["Ca"]], rel], axis=1).to_string(index=False,
