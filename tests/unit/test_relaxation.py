@@ -56,3 +56,15 @@ def test_gap_to_harder_is_relative_at_the_same_length_and_knows_its_interpolatio
     assert (g["interpolation"] > 1e-4).any()
     with pytest.raises(ValueError, match=">= 3"):
         gap_to_harder(decay_rates(table(hard + soft[:2])), 100, 300)
+
+
+def test_approach_exponents_of_a_square_root_law_are_one_half():
+    from capscale.analysis.relaxation import approach_exponents
+
+    Ca = np.array([0.1, 0.2, 0.3, 0.35])
+    p = approach_exponents(Ca, -3.0 * np.sqrt(0.4 - Ca), 0.4)
+    assert np.allclose(p, 0.5)
+    with pytest.raises(ValueError, match="below Ca"):
+        approach_exponents([0.1, 0.5], [1.0, 2.0], 0.4)
+    with pytest.raises(ValueError, match="rise"):
+        approach_exponents([0.2, 0.1], [1.0, 2.0], 0.4)

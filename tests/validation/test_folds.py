@@ -53,3 +53,23 @@ def test_recompute_the_state_nearest_the_fold(folds):
     assert again.converged, again.reason
     m = measure(again)
     assert m.Lc == pytest.approx(row.Lc, rel=1e-4) and st.Ca == pytest.approx(row.Ca_point)
+
+
+def test_the_decay_rate_vanishes_towards_the_fold_like_a_saddle_node(folds):
+    """The stability table's neo-Hookean states (a computation apart from the
+    arclength fold study) decay more and more slowly towards the fold: the local
+    exponent of the decay rate in Gs/(mu a) against Ca* - Ca falls steadily over the
+    last four intervals and ends below 1, on its way to the saddle-node's 1/2
+    (measured: 1.24, 1.12, 0.95, 0.64 at Ca 0.3-0.4; the last state is 0.011 below Ca*)."""
+    import pandas as pd
+
+    from capscale.analysis.relaxation import approach_exponents
+
+    table, _ = folds
+    star = float(table.Ca_star.iloc[0])
+    s = pd.read_parquet(data_dir() / "stability.parquet")
+    nh = s[s.law == "neo-hookean"].sort_values("Ca")
+    assert len(nh) >= 5 and (nh.rightmost_re < 0).all() and (nh.rightmost_im == 0).all()
+    p = approach_exponents(nh.Ca, nh.rightmost_re, star)[-4:]
+    print(dict(zip(nh.Ca.iloc[-4:], np.round(p, 3))))
+    assert np.all(np.diff(p) < 0) and p[-1] < 1.0 and p[0] > p[-1] + 0.3, p

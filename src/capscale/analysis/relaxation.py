@@ -70,3 +70,16 @@ def gap_to_harder(rates: pd.DataFrame, C: float, harder: float) -> pd.DataFrame:
                              Lc=inside["Lc"].to_numpy(),
                              gap=inside["rate"].to_numpy() / linear - 1.0,
                              interpolation=np.abs(linear / cubic - 1.0)))
+
+
+def approach_exponents(Ca, rate, Ca_star: float) -> np.ndarray:
+    """The local exponents p of |rate| ~ (Ca* - Ca)^p between consecutive
+    states below a fold at Ca* (Ca increasing; ``rate`` the least stable
+    eigenvalue's real part, in a unit that does not depend on Ca).  At a
+    saddle-node the critical eigenvalue vanishes like (Ca* - Ca)^(1/2), so p
+    tends to 1/2 as the states near the fold."""
+    Ca = np.asarray(Ca, dtype=float)
+    rate = np.abs(np.asarray(rate, dtype=float))
+    if not (np.all(np.diff(Ca) > 0) and Ca.max() < Ca_star):
+        raise ValueError("approach_exponents: the states must rise in Ca below Ca*")
+    return np.diff(np.log(rate)) / np.diff(np.log(Ca_star - Ca))
