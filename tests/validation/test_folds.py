@@ -71,5 +71,5 @@ def test_the_decay_rate_vanishes_towards_the_fold_like_a_saddle_node(folds):
     nh = s[s.law == "neo-hookean"].sort_values("Ca")
     assert len(nh) >= 5 and (nh.rightmost_re < 0).all() and (nh.rightmost_im == 0).all()
     p = approach_exponents(nh.Ca, nh.rightmost_re, star)[-4:]
-    print(dict(zip(nh.Ca.iloc[-4:], np.round(p, 3))))
+    print(dict(zip(nh.Ca.iloc[-4:], np.round(p, 3), strict=True)))
     assert np.all(np.diff(p) < 0) and p[-1] < 1.0 and p[0] > p[-1] + 0.3, p
