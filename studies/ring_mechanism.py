@@ -55,7 +55,11 @@ FINE_RULE = dict(q=40, q_up=60, near=1.5, polar=0.8)
 
 def ring_nodes(mesh) -> np.ndarray:
     """Bool (nn,): nodes of the ring's elements, the +x face's elements that do
-    not hold the tip node (none on a mesh without rings)."""
+    not hold the tip node (none on a mesh without rings).  Rim strips would cut
+    the tip square too, so meshes with them are refused."""
+    if mesh.resolution.rim:
+        raise ValueError("ring_nodes: a mesh with rim strips (their pieces of the tip "
+                         "square do not hold the tip node either)")
     tip = mesh.node_of("tip")
     on = np.zeros(mesh.n_nodes, dtype=bool)
     for e in range(mesh.n_elements):
