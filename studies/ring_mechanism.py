@@ -10,8 +10,8 @@ Stokes operator, which only the difference products carry.  For each mesh this
 study solves the state (from the dataset's, as make ring-mode does) and records
 
 * the rightmost eigenvalues of the load term -A K / 8 pi (volume held), with the
-  share of each mode's norm on the nodes of the ring's elements (the +x face's
-  elements without the tip node): an eigenvalue the ring-free mesh lacks, living
+  share of each mode's norm on the nodes of the ring's elements
+  (geometry.tip_ring_nodes): an eigenvalue the ring-free mesh lacks, living
   on the ring, is the ring's mode in that term; the same with A on a much finer
   quadrature rule (FINE_RULE), with K's skew part (in the a-weighted form)
   dropped, and the largest with A's dropped;
@@ -39,7 +39,7 @@ from convergence_study import write   # studies/ is on the path as a script
 from verdict_change import mesh_changes, study_mesh
 
 import capscale
-from capscale.solver.geometry import Resolution
+from capscale.solver.geometry import Resolution, tip_ring_nodes
 from capscale.solver.problem import Problem
 from capscale.solver.stability import approximate_jacobian, jacobian_operator, volume_held
 from capscale.solver.stokes import plan_single_layer, single_layer_matrix
@@ -51,21 +51,6 @@ RIGHTMOST = 8       # eigenvalues kept of P and of the load term
 # upsampled points per direction, polar and upsampled tiers out to 0.8 and 1.5 element
 # diameters (0.2 and 0.6)
 FINE_RULE = dict(q=40, q_up=60, near=1.5, polar=0.8)
-
-
-def ring_nodes(mesh) -> np.ndarray:
-    """Bool (nn,): nodes of the ring's elements, the +x face's elements that do
-    not hold the tip node (none on a mesh without rings).  Rim strips would cut
-    the tip square too, so meshes with them are refused."""
-    if mesh.resolution.rim:
-        raise ValueError("ring_nodes: a mesh with rim strips (their pieces of the tip "
-                         "square do not hold the tip node either)")
-    tip = mesh.node_of("tip")
-    on = np.zeros(mesh.n_nodes, dtype=bool)
-    for e in range(mesh.n_elements):
-        if mesh.face[e] == 0 and tip not in mesh.conn[e]:
-            on[mesh.conn[e].ravel()] = True
-    return on
 
 
 def negative_part(M: np.ndarray, where: np.ndarray):
@@ -104,7 +89,7 @@ def mechanism_row(law, C, Ca, order, changes) -> dict:
     fine = plan_single_layer(prob.mesh, x, dataclasses.replace(prob.rule, **FINE_RULE))
     Af = single_layer_matrix(prob.mesh, x, fine)[np.ix_(free, free)]
     a = np.repeat(nodal_areas(prob.mesh, x), 3)[free]
-    ring = np.repeat(ring_nodes(prob.mesh), 3)[free]
+    ring = np.repeat(tip_ring_nodes(prob.mesh), 3)[free]
     H, S = a[:, None] * K, a[:, None] * A
     Ks = 0.5 * (H + H.T) / a[:, None]           # K with its a-weighted skew part dropped
     As = 0.5 * (S + S.T) / a[:, None]           # A likewise

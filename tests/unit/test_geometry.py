@@ -287,3 +287,22 @@ def test_resolution_key_matches_the_same_mesh_however_it_is_written():
               "10,1,8,1,1,0.2,2,0.3"]
     keys = {Resolution.parse(o).key for o in others}
     assert len(keys) == len(others) and a.key not in keys
+
+
+@pytest.mark.parametrize("res,rings", [("4,1,4", 0), ("4,1,4,1,1,0.2", 2), ("4,1,4,1,2,0.2", 4),
+                                       ("4,1,4,1,2,0.2,1,0.25", 6), ("4,1,4,1,0,0.25,2,0.25", 0)])
+def test_tip_ring_elements_are_the_rings_not_the_tip_square(res, rings):
+    """Each ring is two elements, the one above the diagonal cut in rim + 1 strips;
+    the tip square (and its strips) and the other faces are not rings."""
+    from capscale.solver.geometry import build_mesh, tip_ring_elements, tip_ring_nodes
+
+    mesh = build_mesh(res)
+    ring = tip_ring_elements(res)
+    assert ring.shape == (mesh.n_elements,) and ring.sum() == rings
+    assert (mesh.face[ring] == 0).all()
+    nodes = tip_ring_nodes(mesh)
+    assert not nodes[mesh.node_of("tip")] and nodes.any() == bool(rings)
+    # the ring elements' nodes reach the tip square's outer corner, not the tip
+    if rings:
+        r = np.linalg.norm(mesh.X[nodes] - mesh.X[mesh.node_of("tip")], axis=1)
+        assert r.min() > 0
