@@ -53,6 +53,7 @@ def stability_row(path, k: int = 4, vtk=None, sigma: float | None = None,
         st.to_vtk(vtk, fields=fields)
     lam = r.eigenvalues
     return dict(law=st.law, C=float(st.C), Ca=float(st.Ca),
+                mode_on_rings=mode_on_rings(st.mesh, r.modes[0]),
                 resolution=st.resolution.key,
                 growth_rate_G=r.growth_rate_G, stable=r.stable,
                 rightmost_re=float(lam[0].real), rightmost_im=float(lam[0].imag),
@@ -81,6 +82,35 @@ def _write_atomic(df, path: Path) -> None:
     tmp = path.with_suffix(f".tmp{os.getpid()}")
     df.to_parquet(tmp, index=False)
     os.replace(tmp, path)
+
+
+RING_MODE_SHARE = 0.8
+"""A growing mode with more of its squared norm than this on the tip rings'
+nodes is flagged by ``capscale stability``: on a hard capsule it may be the
+rings' own mode (book/dynamics.md, make ring-mode; the load term's ring mode has
+0.87-0.99 of its norm there, on nodes that hold 44-60 % of the unknowns), and on
+a slack tip it is the bending-free model's ill-posedness (book/limits.md)."""
+
+
+def mode_on_rings(mesh, mode) -> float:
+    """The share of a mode's squared norm (a nodal field (nn, 3)) on the nodes
+    of the tip rings' elements (geometry.tip_ring_nodes); NaN without rings."""
+    from .solver.geometry import tip_ring_nodes
+
+    ring = tip_ring_nodes(mesh)
+    if not ring.any():
+        return float("nan")
+    m = np.abs(np.asarray(mode)) ** 2
+    return float(m[ring].sum() / m.sum())
+
+
+def ring_flagged(df):
+    """The rows of a stability table whose growing rightmost mode lives on the
+    tip rings (mode_on_rings > RING_MODE_SHARE)."""
+    if "mode_on_rings" not in df or not len(df):
+        return df.iloc[:0]
+    share = df["mode_on_rings"].astype(float)
+    return df[~df["stable"].astype(bool) & (share > RING_MODE_SHARE)]
 
 
 def stability_table(out, table, k: int = 4, branches=None, every: int = 1, vtk_dir=None,

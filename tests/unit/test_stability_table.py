@@ -160,3 +160,40 @@ def test_cli_bad_arguments(sweep, tmp_path, capsys, argv, message):
     argv = [a.format(sweep=sweep, tmp=tmp_path) for a in argv]
     assert main(argv) != 0
     assert message in capsys.readouterr().err
+
+
+def test_a_growing_mode_on_the_tip_rings_is_flagged():
+    """mode_on_rings: the share of a mode's squared norm on the tip rings' nodes
+    (NaN without rings); ring_flagged picks the growing rows above RING_MODE_SHARE."""
+    from capscale.solver.geometry import build_mesh, tip_ring_nodes
+    from capscale.stability_table import RING_MODE_SHARE, mode_on_rings, ring_flagged
+
+    mesh = build_mesh("4,1,4,1,1,0.2")
+    ring = tip_ring_nodes(mesh)
+    on = np.zeros((mesh.n_nodes, 3), dtype=complex)
+    on[ring] = 1j
+    assert mode_on_rings(mesh, on) == pytest.approx(1.0)
+    assert mode_on_rings(mesh, np.ones((mesh.n_nodes, 3))) == pytest.approx(ring.mean())
+    assert np.isnan(mode_on_rings(build_mesh("4,1,4"), np.ones((build_mesh("4,1,4").n_nodes, 3))))
+    df = pd.DataFrame(dict(file=["a", "b", "c", "d"], stable=[False, False, True, False],
+                           mode_on_rings=[0.95, 0.5, 0.99, np.nan]))
+    assert ring_flagged(df)["file"].tolist() == ["a"] and 0.5 < RING_MODE_SHARE < 0.95
+    assert ring_flagged(df.drop(columns="mode_on_rings")).empty
+
+
+def test_the_table_rows_carry_the_modes_share_on_the_rings(sweep, tmp_path, calls):
+    df = stability_table(sweep, tmp_path / "s.parquet", k=2)
+    assert "mode_on_rings" in df and df["mode_on_rings"].isna().all()   # order 4, no rings
+
+
+def test_the_command_line_warns_of_a_growing_mode_on_the_rings(capsys):
+    from capscale.cli import _warn_ring_modes
+    from capscale.stability_table import ring_flagged
+
+    df = pd.DataFrame(dict(file=["skalak_C300/Ca_19.50000.npz", "x"], stable=[False, True],
+                           mode_on_rings=[0.93, 0.99]))
+    _warn_ring_modes(ring_flagged(df))
+    err = capsys.readouterr().err
+    assert "warning" in err and "Ca_19.50000" in err and "(0.93)" in err and " x " not in err
+    _warn_ring_modes(ring_flagged(df.iloc[1:]))
+    assert capsys.readouterr().err == ""
