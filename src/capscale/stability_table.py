@@ -87,9 +87,10 @@ def _write_atomic(df, path: Path) -> None:
 RING_MODE_SHARE = 0.8
 """A growing mode with more of its squared norm than this on the tip rings'
 nodes is flagged by ``capscale stability``: on a hard capsule it may be the
-rings' own mode (book/dynamics.md, make ring-mode; the load term's ring mode has
-0.87-0.99 of its norm there, on nodes that hold 44-60 % of the unknowns), and on
-a slack tip it is the bending-free model's ill-posedness (book/limits.md)."""
+rings' own mode (book/dynamics.md, make ring-mode; measured: the growing mode of
+the dataset's C = 300, Ca = 19.5 state has 0.97 of its norm there, on nodes that
+hold 44 % of the unknowns; the load term's ring modes 0.87-0.99), and on a slack
+tip it is the bending-free model's ill-posedness (book/limits.md)."""
 
 
 def mode_on_rings(mesh, mode) -> float:
