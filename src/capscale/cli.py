@@ -164,7 +164,7 @@ def _cmd_evolve(args) -> int:
 def _cmd_stability(args) -> int:
     from .solver.stability import leading_modes
     from .solver.state import State
-    from .stability_table import mode_on_rings
+    from .stability_table import RING_MODE_SHARE, mode_on_rings
 
     if Path(args.state).is_dir():
         return _stability_table(args)
@@ -204,12 +204,8 @@ def _cmd_stability(args) -> int:
               f"= {r.growth_rate_G:+.5g} G")
         for v, e in zip(r.eigenvalues, r.residuals, strict=True):
             print(f"  {v.real:+.6g} {v.imag:+.3g}i   (|J v - lambda v|/|lambda| = {e:.1e})")
-    if not r.stable:
-        import pandas as pd
-
-        from .stability_table import ring_flagged
-        _warn_ring_modes(ring_flagged(pd.DataFrame([dict(
-            file=str(args.state), stable=False, mode_on_rings=out["mode_on_rings"])])))
+    if not r.stable and out["mode_on_rings"] > RING_MODE_SHARE:    # NaN: no rings
+        _warn_ring_modes([(args.state, out["mode_on_rings"])])
     return EXIT_OK
 
 
@@ -241,13 +237,14 @@ def _whole_surface_stability(st, args) -> int:
     return EXIT_OK
 
 
-def _warn_ring_modes(rows) -> None:
-    """Say on stderr which growing modes live on the tip rings."""
+def _warn_ring_modes(states) -> None:
+    """Say on stderr which growing modes live on the tip rings (``states``:
+    (file, share on the rings) pairs)."""
     from .stability_table import RING_MODE_SHARE
 
-    if len(rows):
-        where = ", ".join(f"{r.file} ({r.mode_on_rings:.2f})" for r in rows.itertuples())
-        print(f"capscale: warning: the growing mode of {len(rows)} state(s) has more than "
+    if len(states):
+        where = ", ".join(f"{f} ({share:.2f})" for f, share in states)
+        print(f"capscale: warning: the growing mode of {len(states)} state(s) has more than "
               f"{RING_MODE_SHARE:.0%} of its norm on the tip rings: {where}. On a hard capsule "
               "it may be the rings' own mode (book/dynamics.md, make ring-mode), on a slack tip "
               "the bending-free model's; check the state on a mesh without the rings",
@@ -277,7 +274,8 @@ def _stability_table(args) -> int:
     unstable = int((~df["stable"].astype(bool)).sum()) if len(df) else 0
     print(f"{len(df)} states -> {out}: {unstable} with a growing octant mode"
           + (f"; {len(errors)} failed" if errors else ""))
-    _warn_ring_modes(ring_flagged(df))
+    flagged = ring_flagged(df)
+    _warn_ring_modes(list(zip(flagged["file"], flagged["mode_on_rings"], strict=True)))
     return EXIT_OK if not errors else 1
 
 

@@ -297,7 +297,7 @@ def test_tip_ring_elements_are_the_rings_not_the_tip_square(res, rings):
     from capscale.solver.geometry import build_mesh, tip_ring_elements, tip_ring_nodes
 
     mesh = build_mesh(res)
-    ring = tip_ring_elements(res)
+    ring = tip_ring_elements(mesh)
     assert ring.shape == (mesh.n_elements,) and ring.sum() == rings
     assert (mesh.face[ring] == 0).all()
     nodes = tip_ring_nodes(mesh)

@@ -192,8 +192,10 @@ def test_the_command_line_warns_of_a_growing_mode_on_the_rings(capsys):
 
     df = pd.DataFrame(dict(file=["skalak_C300/Ca_19.50000.npz", "x"], stable=[False, True],
                            mode_on_rings=[0.93, 0.99]))
-    _warn_ring_modes(ring_flagged(df))
+    flagged = ring_flagged(df)
+    _warn_ring_modes(list(zip(flagged["file"], flagged["mode_on_rings"], strict=True)))
     err = capsys.readouterr().err
     assert "warning" in err and "Ca_19.50000" in err and "(0.93)" in err and " x " not in err
-    _warn_ring_modes(ring_flagged(df.iloc[1:]))
+    quiet = ring_flagged(df.iloc[1:])
+    _warn_ring_modes(list(zip(quiet["file"], quiet["mode_on_rings"], strict=True)))
     assert capsys.readouterr().err == ""

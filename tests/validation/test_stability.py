@@ -291,35 +291,21 @@ def test_the_ring_mode_is_in_the_load_term_and_is_no_quadrature_error():
     shrinks the ring-free mesh's."""
     import pandas as pd
 
-    import capscale
-    from capscale.analysis.ring_mode import SHARED_RELATIVE, ring_mode_rows
-    from capscale.analysis.wrinkle import unshared
+    from capscale.analysis.ring_mode import load_term_rows
     from capscale.dataset import data_dir
 
-    M = pd.read_parquet(data_dir() / "ring_mechanism.parquet")
-    R = ring_mode_rows(pd.read_parquet(data_dir() / "ring_mode.parquet"))
-    R = R[R["Ca"].isin(M["Ca"]) & (R["order"] == R["plain_order"])]
-    M = M.merge(R[["Ca", "key", "ring_modes"]], on=["Ca", "key"], how="left")
-    M["ring_modes"] = M["ring_modes"].fillna(0)
+    M = load_term_rows(pd.read_parquet(data_dir() / "ring_mechanism.parquet"),
+                       pd.read_parquet(data_dir() / "ring_mode.parquet"))
     plain = M[M["ring_share"] == 0]
     assert len(plain) == 1 and M["version"].notna().all(), M
     plain = plain.iloc[0]
-    ref = np.asarray(plain["load_re"])
-    mesh = M["resolution"].map(capscale.Resolution.parse)
-    M = M.assign(ratio=mesh.map(lambda m: m.ratio), layers=mesh.map(lambda m: m.layers))
     rings = M[M["ring_share"] > 0]
     assert len(rings) >= 4 and (rings["ring_modes"] > 0).any() and (rings["ring_modes"] == 0).any()
-    for r in rings.itertuples():
-        load = np.asarray(r.load_re)
-        own = unshared(load, [ref], SHARED_RELATIVE * np.abs(ref).max())
-        assert own.any() == (r.ring_modes > 0), (r.resolution, load, ref)
-        if not own.any():
-            continue
-        top = load[own].max()
-        assert np.asarray(r.load_ring)[own].min() > 0.8, (r.resolution, r.load_ring)
-        for variant in (r.load_fine_re, r.load_Ksym_re):
-            near = np.asarray(variant)[np.abs(np.asarray(variant) - top).argmin()]
-            assert abs(near - top) < 1e-2 * abs(top), (r.resolution, top, variant)
+    assert ((rings["load_own"] > 0) == (rings["ring_modes"] > 0)).all(), rings
+    own = rings[rings["load_own"] > 0]
+    assert (own["load_own_ring_min"] > 0.8).all(), own
+    for col in ("fine_near", "Ksym_near"):
+        assert ((own[col] - own["load_top"]).abs() < 1e-2 * own["load_top"].abs()).all(), own
     # the single layer's negative directions: more as the ratio falls, on the ring
     one = rings[rings["layers"] == 1].sort_values("ratio")
     for col in ("single_layer_negative", "fine_rule_negative"):

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from ..solver.geometry import Resolution
-from .wrinkle import unshared
+from .wrinkle import nearest_distance, unshared
 
 SHARED_RELATIVE = 1e-3
 """Two eigenvalues of one state on two meshes within this fraction of the
@@ -56,7 +56,7 @@ def ring_mode_rows(table: pd.DataFrame) -> pd.DataFrame:
         for r in g[on_rings].itertuples():
             eig = np.sort(np.asarray(r.eigenvalues_re, dtype=float))[::-1]
             apart = unshared(eig, [ref], SHARED_RELATIVE * scale)
-            dist = np.abs(eig[:, None] - ref[None, :]).min(axis=1)   # to the nearest shared
+            dist = nearest_distance(eig, ref)
             own = float(eig[apart].max()) if apart.any() else np.nan
             m = mesh[r.Index]
             out.append(dict(law=state[0], C=state[1], Ca=state[2], resolution=r.resolution,
@@ -67,3 +67,44 @@ def ring_mode_rows(table: pd.DataFrame) -> pd.DataFrame:
                             shape_gap=float(dist[~apart].max(initial=0.0) / scale),
                             Lc_gap=abs(r.Lc / p["Lc"] - 1.0)))
     return pd.DataFrame(out)
+
+
+def load_term_rows(mechanism: pd.DataFrame, ring_modes: pd.DataFrame) -> pd.DataFrame:
+    """The rows of data/ring_mechanism.parquet (studies/ring_mechanism.py) with
+    what they say of the load term -A K/8pi, each mesh against the one without
+    rings: ``load_own`` how many of its eigenvalues that mesh lacks (unshared,
+    SHARED_RELATIVE of its largest |eigenvalue|), ``load_top`` the largest of
+    them (NaN if none), ``load_top_ring`` that mode's share on the rings' nodes,
+    ``load_own_ring_min`` the smallest share of any of them, ``fine_near`` and
+    ``Ksym_near`` the eigenvalues nearest load_top with A on the finer rule and
+    with K's skew part dropped; with ``ring_modes`` the count of J's own modes
+    from :func:`ring_mode_rows` of the table ``ring_modes`` (0 without) and the
+    mesh's ``layers`` and ``ratio``."""
+    own_J = ring_mode_rows(ring_modes)
+    own_J = own_J[own_J["order"] == own_J["plain_order"]].set_index(["Ca", "key"])["ring_modes"]
+    plain = mechanism[mechanism["ring_share"] == 0]
+    if len(plain) != 1:
+        raise ValueError(f"{len(plain)} meshes without rings in the mechanism table (need one)")
+    ref = np.asarray(plain["load_re"].iloc[0], dtype=float)
+    out = []
+    for r in mechanism.itertuples():
+        load, share = np.asarray(r.load_re, dtype=float), np.asarray(r.load_ring, dtype=float)
+        mine = (unshared(load, [ref], SHARED_RELATIVE * np.abs(ref).max()) if r.ring_share
+                else np.zeros(load.size, dtype=bool))
+        top = float(load[mine].max()) if mine.any() else np.nan
+        m = Resolution.parse(r.resolution)
+        out.append(dict(ring_modes=int(own_J.get((r.Ca, r.key), 0)), layers=m.layers,
+                        ratio=m.ratio, load_own=int(mine.sum()), load_top=top,
+                        load_top_ring=float(share[load == top][0]) if mine.any() else np.nan,
+                        load_own_ring_min=float(share[mine].min()) if mine.any() else np.nan,
+                        fine_near=_nearest(r.load_fine_re, top),
+                        Ksym_near=_nearest(r.load_Ksym_re, top)))
+    return pd.concat([mechanism.reset_index(drop=True), pd.DataFrame(out)], axis=1)
+
+
+def _nearest(values, target: float) -> float:
+    """The one of ``values`` nearest ``target`` (NaN for a NaN target)."""
+    if not np.isfinite(target):
+        return np.nan
+    v = np.asarray(values, dtype=float)
+    return float(v[np.abs(v - target).argmin()])

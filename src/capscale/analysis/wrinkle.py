@@ -26,8 +26,13 @@ def unshared(eigenvalues, others, shared: float = SHARED) -> np.ndarray:
     one they lack (the rightmost few are computed on each mesh)."""
     e = np.asarray(eigenvalues, dtype=float)
     other = np.concatenate([np.asarray(o, dtype=float) for o in others])
-    dist = np.abs(e[:, None] - other[None, :]).min(axis=1)
-    return (dist > shared) & (e > other.min())
+    return (nearest_distance(e, other) > shared) & (e > other.min())
+
+
+def nearest_distance(eigenvalues, other) -> np.ndarray:
+    """The distance of each of ``eigenvalues`` to the nearest of ``other``."""
+    e, o = np.asarray(eigenvalues, dtype=float), np.asarray(other, dtype=float)
+    return np.abs(e[:, None] - o[None, :]).min(axis=1)
 
 
 def mesh_mode_rate(eigenvalues, others, shared: float = SHARED) -> float:

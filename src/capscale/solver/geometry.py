@@ -313,11 +313,12 @@ def _rim_face_strips(rim: int, rim_ratio: float) -> list:
             for j in range(s.size - 1)]
 
 
-def tip_ring_elements(resolution) -> np.ndarray:
-    """Bool per element of the mesh of ``resolution``: the elements of the tip
-    rings (:func:`tip_layers`, cut by :func:`rim_strips` if any), not the tip
-    square (nor its rim strips) and not the other faces' elements."""
-    res = Resolution.parse(resolution)
+def tip_ring_elements(mesh: OctantMesh) -> np.ndarray:
+    """Bool per element of ``mesh``: the elements of the tip rings
+    (:func:`tip_layers`, cut by :func:`rim_strips` if any), not the tip square
+    (nor its rim strips) and not the other faces' elements (the +x face's come
+    first, in the order of :func:`_element_parameters`)."""
+    res = mesh.resolution
     flags = []
     if res.layers or res.rim:
         quads = tip_layers(res.layers, res.ratio)
@@ -328,15 +329,14 @@ def tip_ring_elements(resolution) -> np.ndarray:
             pieces = [s.size - 1 if q[0][0] == 0.0 and q[3][0] == 0.0 else 1 for q in quads]
         for r, k in zip(ring, pieces, strict=True):
             flags += [r] * k
-    n_elements = sum(1 for _ in _element_parameters(res, np.zeros(2)))
-    return np.array(flags + [False] * (n_elements - len(flags)), dtype=bool)
+    return np.array(flags + [False] * (mesh.n_elements - len(flags)), dtype=bool)
 
 
 def tip_ring_nodes(mesh: OctantMesh) -> np.ndarray:
     """Bool (nn,): the nodes of the tip rings' elements (all False without
     rings); the tip node itself is not one."""
     on = np.zeros(mesh.n_nodes, dtype=bool)
-    on[mesh.conn[tip_ring_elements(mesh.resolution)].ravel()] = True
+    on[mesh.conn[tip_ring_elements(mesh)].ravel()] = True
     return on
 
 
