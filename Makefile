@@ -95,13 +95,15 @@ data: $(STAMP)
 	test -f $(DATA)/branch_ends.parquet || $(MAKE) branch-ends
 	test -f $(DATA)/mesh_options.parquet || $(MAKE) mesh-options
 
-## convergence: every state of the paper's branches in the dataset (C = 0.1, 0.5, 1, 5, NH) and
-## of the C <= 0 branches (C = 0, -0.25)
+## convergence: every state of the paper's branches in the dataset (C = 0.1, 0.5, 1, 5, NH),
+## of the C <= 0 branches (C = 0, -0.25) and of the other branches on the default settings
+## (C = 0.25, 0.75, 2, 3, 10)
 ## re-solved on a finer discretisation (order 12, tip elements of half the size, polar order 30)
 ## from the dataset's state, with J v's difference step bounded by the node spacing
 ## (fd_spacing: the finest tip meshes have nodes 1e-8 a apart); resumable (states already in
 ## the table are skipped: remove the table after `make data` changed the dataset)
-CONV_BRANCHES := skalak_C0.1 skalak_C1 skalak_C5 neo-hookean skalak_C0 skalak_C-0.25
+CONV_BRANCHES := skalak_C0.1 skalak_C1 skalak_C5 neo-hookean skalak_C0 skalak_C-0.25 \
+	skalak_C0.25 skalak_C0.75 skalak_C2 skalak_C3 skalak_C10
 # the finer discretisation: order 12, tip elements of half the size, polar order 30 and the
 # rim graded twice as far (rim_resolve 4, up to three strips; on CAPSCALE_NUMERICS=0.2, which
 # has no rim strips, the first three only)
@@ -127,11 +129,11 @@ convergence: $(STAMP)
 	    --options fd_spacing=0.001 exact_stiffness=1 --reuse --jobs 2 \
 	    --parquet $(DATA)/convergence.parquet --save-states build/convergence_states/$(notdir $(DATA))
 
-## convergence-hard: six states of each hard branch (C = 30 ... 1000, the first and the last
-## among them) re-solved two orders higher (auto:12; auto:16 for C = 1000, which is on order
-## 14), with tip elements of half the size and polar order 30, on the branches' own projection
-## and preconditioner (studies/convergence_dataset.py; resumable)
-HARD_SETTINGS := --options precond_extension=0 slow_newton=0.5 --label fine --sample 6 \
+## convergence-hard: every state of each hard branch (C = 30 ... 1000) re-solved two orders
+## higher (auto:12; auto:16 for C = 1000, which is on order 14), with tip elements of half
+## the size and polar order 30, on the branches' own projection and preconditioner
+## (studies/convergence_dataset.py; resumable)
+HARD_SETTINGS := --options precond_extension=0 slow_newton=0.5 --label fine \
 	--jobs 2 --parquet $(DATA)/convergence_hard.parquet \
 	--save-states build/convergence_states/$(notdir $(DATA))
 convergence-hard: $(STAMP)

@@ -20,6 +20,8 @@ TENSIONS = ("tau_L_y", "tau_W_y", "tau_L_z", "tau_max")
 PAPER = [("skalak", 0.1), ("skalak", 0.5), ("skalak", 1.0), ("skalak", 5.0),
          ("neo-hookean", 0.0)]
 SOFT = [("skalak", 0.0), ("skalak", -0.25)]   # beyond the paper (book/softer.md)
+# the other branches on the default settings (beyond the paper: book/hardness.md)
+OTHER = [("skalak", C) for C in (0.25, 0.75, 2.0, 3.0, 10.0)]
 
 ALL = (0.0, np.inf)
 # the branches with a state that has no fine row: the fine re-solve stalls where the tip
@@ -53,8 +55,20 @@ BOUNDS = [
     # C = -0.25: its tip is compressed along y, and its C_xy is still within 1 % on the fit
     ("skalak", -0.25, ALL, SMOOTH, 4.6e-6), ("skalak", -0.25, ALL, CURVATURES, 3.1e-3),
     ("skalak", -0.25, ALL, TENSIONS, 7.3e-3),
+    # the other branches on the default settings (book/hardness.md)
+    ("skalak", 0.25, ALL, SMOOTH, 6.2e-7), ("skalak", 0.25, ALL, CURVATURES, 1.9e-5),
+    ("skalak", 0.25, ALL, TENSIONS, 6.9e-6),
+    ("skalak", 0.75, ALL, SMOOTH, 1.2e-7), ("skalak", 0.75, ALL, CURVATURES, 2.5e-5),
+    ("skalak", 0.75, ALL, TENSIONS, 1.1e-4),
+    ("skalak", 2.0, ALL, SMOOTH, 6.4e-8), ("skalak", 2.0, ALL, CURVATURES, 1.9e-5),
+    ("skalak", 2.0, ALL, TENSIONS, 7.4e-6),
+    ("skalak", 3.0, ALL, SMOOTH, 2.3e-8), ("skalak", 3.0, ALL, CURVATURES, 1.2e-5),
+    ("skalak", 3.0, ALL, TENSIONS, 7.6e-6),
+    ("skalak", 10.0, ALL, SMOOTH, 3.4e-8), ("skalak", 10.0, ALL, CURVATURES, 7.6e-5),
+    ("skalak", 10.0, ALL, TENSIONS, 2.1e-6),
 ] + [(law, C, ALL, cols, bound) for law, C in PAPER for cols, bound in TARGETS
        if cols != CURVATURES] + [
+    (law, C, ALL, cols, bound) for law, C in OTHER for cols, bound in TARGETS] + [
     ("skalak", -0.25, ALL, cols, bound) for cols, bound in TARGETS] + [
     ("skalak", 0.0, (0.4, np.inf), cols, bound) for cols, bound in TARGETS]
 
@@ -118,7 +132,7 @@ def coverage(table, ds, law, C):
     return want[done], want[~done]
 
 
-@pytest.mark.parametrize("law,C", [b for b in PAPER + SOFT if b not in PARTIAL])
+@pytest.mark.parametrize("law,C", [b for b in PAPER + SOFT + OTHER if b not in PARTIAL])
 def test_the_table_covers_every_state_of_the_complete_branches(table, dataset, law, C):
     done, missing = coverage(table, dataset, law, C)
     assert len(done) >= 8 and not len(missing), f"{law} C={C:g}: no fine row at Ca {missing}"
@@ -175,13 +189,13 @@ def test_a_fine_row_is_the_solvers(table):
 
 
 # --- the hard branches (issue 14): data/convergence_hard.parquet, `make convergence-hard`:
-# six states of each branch re-solved two orders higher (auto:12; auto:16 for C = 1000),
+# every state of each branch re-solved two orders higher (auto:12; auto:16 for C = 1000),
 # tip elements half as large, polar order 30, on the branches' own projection
 HARD = (30.0, 100.0, 300.0, 1000.0)
 # (hardnesses, Ca range, columns, bound) as README quotes them ("Hard capsules")
 HARD_BOUNDS = [
     ((30.0,), ALL, SMOOTH, 1.4e-7), ((30.0,), ALL, CURVATURES, 1.7e-4),
-    ((30.0,), ALL, TENSIONS, 2.5e-6),
+    ((30.0,), ALL, TENSIONS, 2.8e-6),
     (HARD[1:], ALL, SMOOTH, 4.1e-8), (HARD[1:], ALL, CURVATURES, 1.4e-4),
     (HARD[1:], ALL, TENSIONS, 5.3e-7),
 ] + [(HARD, ALL, cols, bound) for cols, bound in TARGETS]
@@ -195,27 +209,26 @@ def hard_table():
 @pytest.mark.parametrize("hardness,ca_range,columns,bound", HARD_BOUNDS,
                          ids=[f"C{b[0][0]:g}-Ca{b[1][1]:g}-{b[2][0]}..-{b[3]:g}"
                               for b in HARD_BOUNDS])
-def test_the_hard_branches_meet_the_quoted_bounds(hard_table, hardness, ca_range, columns,
-                                                  bound):
+def test_the_hard_branches_meet_the_quoted_bounds(hard_table, dataset, hardness, ca_range,
+                                                  columns, bound):
     d = resolution_changes(hard_table, SMOOTH + CURVATURES + TENSIONS, fine="fine", strict=True)
     d = pd.concat([select(d, "skalak", C, ca_range) for C in hardness])
-    assert len(d) >= 6 * len(hardness) - 1
+    assert len(d) == sum(len(select(dataset, "skalak", C, ca_range)) for C in hardness)
     worst = d[[f"{k}_rel" for k in columns]].max().max()
     assert worst <= bound, f"largest relative change {worst:.2e} > quoted {bound:g}"
 
 
-def test_the_hard_table_samples_each_branch_from_its_first_to_its_last_state(hard_table,
-                                                                            dataset):
-    """Six or more states of each hard branch, its first and last among them, each
-    refined in order (two orders up) and not coarsened in tip rings."""
-    ds = dataset
+def test_the_hard_table_covers_every_state_of_each_branch(hard_table, dataset):
+    """Every state of each hard branch has a converged fine row, refined in
+    order (two orders up) and not coarsened in tip rings."""
     coarse = hard_table[hard_table.resolution == COARSE]
     for C in HARD:
-        b = ds[(ds.law == "skalak") & np.isclose(ds.C, C)]
+        want = np.sort(select(dataset, "skalak", C).Ca.to_numpy())
         have = np.sort(coarse[np.isclose(coarse.C, C)].Ca.to_numpy())
-        assert len(have) >= 6 and np.isclose(have[0], b.Ca.min()) and np.isclose(
-            have[-1], b.Ca.max()), (C, have)
+        assert len(want) >= 8 and len(have) == len(want) and np.allclose(have, want), (
+            C, np.setdiff1d(want, have))
     fine = hard_table[hard_table.resolution == "fine"].set_index(["C", "Ca"]).sort_index()
     crs = coarse.set_index(["C", "Ca"]).loc[fine.index]
+    assert len(fine) == len(coarse)
     assert (fine.order == crs.order + 2).all() and (fine.layers >= crs.layers).all()
     assert fine.converged.all() and (fine.residual <= 1e-6).all()
