@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from capscale.analysis.convergence import resolution_changes, select
+from capscale.analysis.convergence import resolution_changes, select, worst_by_group
 
 
 def rows(C, Ca, label, Lc, converged=True):
@@ -38,3 +38,14 @@ def test_the_fine_label_must_be_unambiguous():
     with pytest.raises(ValueError, match="say which"):
         resolution_changes(t, ["Lc"])
     assert resolution_changes(t, ["Lc"], fine="b").Lc_rel.iloc[0] == 0.0
+
+
+def test_worst_by_group_takes_the_largest_change_of_each_group():
+    t = pd.DataFrame([dict(rows(1.0, 1.0, "dataset", 2.0), Wc=1.0),
+                      dict(rows(1.0, 1.0, "fine", 2.002), Wc=1.0),
+                      dict(rows(1.0, 2.0, "dataset", 3.0), Wc=0.5),
+                      dict(rows(1.0, 2.0, "fine", 3.0), Wc=0.4)])
+    d = resolution_changes(t, ["Lc", "Wc"])
+    w = worst_by_group(d, {"length": ("Lc",), "both": ("Lc", "Wc")})
+    assert w["length"] == pytest.approx(0.002 / 2.002)
+    assert w["both"] == pytest.approx(0.25)

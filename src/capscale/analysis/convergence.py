@@ -13,6 +13,11 @@ import numpy as np
 
 TABLE = "convergence"
 COARSE = "dataset"
+# the measurements the convergence targets are stated for, in their three groups
+# (issue 10: 1e-5 for the lengths and the area, 1 % for the curvatures and the tensions)
+GROUPS = {"lengths, area": ("Lc", "Sc", "Wc", "area_ratio"),
+          "edge curvatures": ("C_xy", "C_xz"),
+          "tensions": ("tau_L_y", "tau_W_y", "tau_L_z", "tau_max")}
 
 
 def resolution_changes(table, quantities, coarse: str = COARSE, fine: str | None = None,
@@ -63,3 +68,11 @@ def select(changes, law, C, ca_range=(-np.inf, np.inf)):
     """The rows of one branch within a Ca range."""
     return changes[(changes["law"] == law) & np.isclose(changes["C"], C)
                    & (changes["Ca"] >= ca_range[0] - 1e-9) & (changes["Ca"] <= ca_range[1] + 1e-9)]
+
+
+def worst_by_group(changes, groups=None):
+    """The largest relative change of each group of ``GROUPS`` (or ``groups``)
+    over the rows of ``changes`` (``resolution_changes``), as a dict."""
+    groups = GROUPS if groups is None else groups
+    return {name: float(changes[[f"{q}_rel" for q in qs]].max().max())
+            for name, qs in groups.items()}
