@@ -164,7 +164,7 @@ def _cmd_evolve(args) -> int:
 def _cmd_stability(args) -> int:
     from .solver.stability import leading_modes
     from .solver.state import State
-    from .stability_table import RING_MODE_SHARE, mode_on_rings
+    from .stability_table import mode_on_rings, on_the_rings
 
     if Path(args.state).is_dir():
         return _stability_table(args)
@@ -204,7 +204,7 @@ def _cmd_stability(args) -> int:
               f"= {r.growth_rate_G:+.5g} G")
         for v, e in zip(r.eigenvalues, r.residuals, strict=True):
             print(f"  {v.real:+.6g} {v.imag:+.3g}i   (|J v - lambda v|/|lambda| = {e:.1e})")
-    if not r.stable and out["mode_on_rings"] > RING_MODE_SHARE:    # NaN: no rings
+    if on_the_rings(r.stable, out["mode_on_rings"]):
         _warn_ring_modes([(args.state, out["mode_on_rings"])])
     return EXIT_OK
 

@@ -105,13 +105,19 @@ def mode_on_rings(mesh, mode) -> float:
     return float(m[ring].sum() / m.sum())
 
 
+def on_the_rings(stable, share):
+    """Whether a rightmost mode is a growing one with more than RING_MODE_SHARE
+    of its squared norm on the tip rings (``share``: mode_on_rings, NaN without
+    rings, which is never flagged); scalars or arrays alike."""
+    return np.logical_not(stable) & (np.asarray(share, dtype=float) > RING_MODE_SHARE)
+
+
 def ring_flagged(df):
     """The rows of a stability table whose growing rightmost mode lives on the
-    tip rings (mode_on_rings > RING_MODE_SHARE)."""
+    tip rings (:func:`on_the_rings`)."""
     if "mode_on_rings" not in df or not len(df):
         return df.iloc[:0]
-    share = df["mode_on_rings"].astype(float)
-    return df[~df["stable"].astype(bool) & (share > RING_MODE_SHARE)]
+    return df[on_the_rings(df["stable"].astype(bool).to_numpy(), df["mode_on_rings"])]
 
 
 def stability_table(out, table, k: int = 4, branches=None, every: int = 1, vtk_dir=None,

@@ -164,9 +164,10 @@ def test_cli_bad_arguments(sweep, tmp_path, capsys, argv, message):
 
 def test_a_growing_mode_on_the_tip_rings_is_flagged():
     """mode_on_rings: the share of a mode's squared norm on the tip rings' nodes
-    (NaN without rings); ring_flagged picks the growing rows above RING_MODE_SHARE."""
+    (NaN without rings); ring_flagged picks the growing rows above RING_MODE_SHARE,
+    with the predicate the single-state command uses (on_the_rings)."""
     from capscale.solver.geometry import build_mesh, tip_ring_nodes
-    from capscale.stability_table import RING_MODE_SHARE, mode_on_rings, ring_flagged
+    from capscale.stability_table import RING_MODE_SHARE, mode_on_rings, on_the_rings, ring_flagged
 
     mesh = build_mesh("4,1,4,1,1,0.2")
     ring = tip_ring_nodes(mesh)
@@ -179,6 +180,10 @@ def test_a_growing_mode_on_the_tip_rings_is_flagged():
                            mode_on_rings=[0.95, 0.5, 0.99, np.nan]))
     assert ring_flagged(df)["file"].tolist() == ["a"] and 0.5 < RING_MODE_SHARE < 0.95
     assert ring_flagged(df.drop(columns="mode_on_rings")).empty
+    flags = on_the_rings(df["stable"].to_numpy(), df["mode_on_rings"])
+    assert flags.tolist() == [True, False, False, False]
+    assert [bool(on_the_rings(s, m)) for s, m in zip(df["stable"], df["mode_on_rings"],
+                                                        strict=True)] == flags.tolist()
 
 
 def test_the_table_rows_carry_the_modes_share_on_the_rings(sweep, tmp_path, calls):
