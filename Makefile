@@ -8,7 +8,7 @@ DATA_ABS := $(abspath $(DATA))
 export CAPSCALE_DATA := $(DATA_ABS)
 STAMP   := $(VENV)/.installed
 
-.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-hard edge-curvature convergence-orders convergence-tip reach-table branch-ends branch-end-c05 branch-end-c05-sweep branch-end-c05-fine slack-onset slack-onset-fine tip-spectrum mesh-options quadrature startup folds stability whole-surface compressed-rate verdict-change verdict-change-8 verdict-change-10 verdict-change-12 verdict-change-14 verdict-change-h ring-mode ring-mode-ring ring-mode-none ring-mode-orders ring-mechanism figures book clean
+.PHONY: install demo test test-slow lint bench bench-plan bench-evolve bench-arclength bench-stability reach tip-resolution edge-fit data table convergence convergence-hard edge-curvature convergence-orders convergence-tip reach-table branch-ends branch-end-c05 branch-end-c05-sweep branch-end-c05-fine slack-onset slack-onset-fine tip-spectrum mesh-options quadrature startup folds folds-soft stability whole-surface compressed-rate verdict-change verdict-change-8 verdict-change-10 verdict-change-12 verdict-change-14 verdict-change-h ring-mode ring-mode-ring ring-mode-none ring-mode-orders ring-mechanism figures book clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -304,6 +304,22 @@ folds: $(STAMP)
 	cd studies && NUMBA_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 ../$(BIN)/python folds.py \
 	    --law neo-hookean --start-Ca 0.35 --from $(DATA_ABS)/states/neo-hookean/Ca_0.35000.npz \
 	    --resolutions $(FOLD_MESHES) --ds 0.1 --parquet $(DATA_ABS)/folds.parquet --states $(DATA_ABS)/folds
+
+## folds-soft: where the C = -0.25 branch ends (issue 15, item 1): the same continuation from the
+## dataset's Ca = 0.011 state, re-solved on the dataset's policy and on the finer one of make
+## branch-ends (order 12), each with the smallest singular value of J at the start and at the
+## fold as a second witness, and on order 14 without it (no tip rings on any: the tip curvature
+## is about 1.3), through the fold and three points round it -> rows of data/folds.parquet
+## (+ _branch) and data/folds/; about 1.5 h on one core
+FOLD_SOFT_MESHES := auto auto:12,0.5,30
+FOLD_SOFT_CHECK := auto:14
+FOLD_SOFT = cd studies && NUMBA_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 ../$(BIN)/python folds.py \
+	    --law skalak --C -0.25 --start-Ca 0.011 --from $(DATA_ABS)/states/skalak_C-0.25/Ca_0.01100.npz \
+	    --ds 0.002 --ds-min 1e-6 --max-points 30 --after-fold 3 \
+	    --parquet $(DATA_ABS)/folds.parquet --states $(DATA_ABS)/folds
+folds-soft: $(STAMP)
+	$(FOLD_SOFT) --resolutions $(FOLD_SOFT_MESHES) --witness dense
+	$(FOLD_SOFT) --resolutions $(FOLD_SOFT_CHECK)
 
 ## table: measure the committed states into data/steady_states.parquet (with the growth
 ## rates of data/stability.parquet merged in when it exists)

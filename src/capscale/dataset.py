@@ -153,11 +153,26 @@ def load_startup(path=None):
                        "startup")
 
 
-def load_folds(path=None):
-    """The fold study (studies/folds.py, ``make folds``): one row per mesh
-    (Ca*, its error, the measurements nearest the fold) and the traced points
-    of every mesh (s, Ca, dCa/ds, Lc, ...)."""
-    return _load_study(path, ("folds.parquet", "folds_branch.parquet"), "fold study", "folds")
+def load_folds(path=None, law: str | None = None, C: float | None = None):
+    """The fold study (studies/folds.py, ``make folds`` and ``make folds-soft``):
+    one row per branch and mesh (Ca*, its error, the measurements nearest the
+    fold) and the traced points of every mesh (s, Ca, dCa/ds, Lc, ...); with
+    ``law`` (and ``C``), the rows of that branch only."""
+    folds, points = _load_study(path, ("folds.parquet", "folds_branch.parquet"), "fold study",
+                                "folds")
+    if law is None:
+        return folds, points
+    entry = get_law(law)
+
+    def mine(t):
+        keep = t["law"] == entry.name
+        return keep & np.isclose(t["C"], C) if entry.has_hardness and C is not None else keep
+
+    folds, points = folds[mine(folds)], points[mine(points)]
+    if folds.empty:
+        raise DatasetError(f"the fold study has no rows of {label(law, C or 0.0)} "
+                           "(run `make folds` or `make folds-soft`)")
+    return folds.reset_index(drop=True), points.reset_index(drop=True)
 
 
 def state_of(table, law: str, C: float, Ca: float | None = None, path=None):

@@ -857,33 +857,45 @@ def figure19(table, data=None):
     return fig
 
 
+FOLD_STYLES = ["-", "--", ":", "-."]
+
+
+def _traced_branches(ax, folds, points, q, digits=None, lines=False):
+    """Each mesh's arclength branch of the fold study (q against Ca, in the
+    order traced) with its fold: a ring at (Ca*, q at the point nearest it),
+    labelled with Ca* to ``digits`` (no label without), or with ``lines`` a
+    vertical line at Ca* (for an inset)."""
+    for i, (_, f) in enumerate(folds.iterrows()):
+        b = points[points["resolution"] == f["resolution"]].sort_values("s")
+        label = (f"arclength, mesh {f['resolution']}: $Ca^*$ = {f['Ca_star']:.{digits}f}"
+                 if digits else None)
+        ax.plot(b["Ca"], b[q], FOLD_STYLES[i % 4], marker=".", color=f"C{i}",
+                lw=1.2 if lines else 1.3, label=label)
+        if lines:
+            ax.axvline(f["Ca_star"], color=f"C{i}", lw=0.6)
+        else:
+            ax.plot([f["Ca_star"]], [f[q]], "o", mfc="none", color=f"C{i}", ms=9)
+
+
 def figure20(table, data=None):
     """Beyond the paper: the neo-Hookean branch through its fold
     (studies/folds.py, pseudo-arclength continuation): (a) L_c and (b) the tip
     curvature C_xy against Ca, the dataset's states (markers) and the traced
     branch on each mesh (lines), its fold Ca* marked."""
     try:
-        folds, points = load_folds(data)
+        folds, points = load_folds(data, "neo-hookean")
     except DatasetError:
-        return _no_data("no fold study in the dataset (make folds)")
+        return _no_data("no fold study of the neo-Hookean branch in the dataset (make folds)")
     fig, axs = plt.subplots(1, 2, figsize=(11, 4.2))
     r = select_branch(table, "neo-hookean", 0.0)
-    styles = ["-", "--", ":", "-."]
     for ax, q, name in ((axs[0], "Lc", "$L_c$"), (axs[1], "C_xy", r"$\mathcal{C}_{xy}$")):
         ax.plot(r["Ca"], r[q], "v", color="k", ms=5, label="dataset (natural continuation)")
-        for i, (_, f) in enumerate(folds.iterrows()):
-            b = points[points["resolution"] == f["resolution"]].sort_values("s")
-            ax.plot(b["Ca"], b[q], styles[i % 4], marker=".", color=f"C{i}", lw=1.3,
-                    label=f"arclength, mesh {f['resolution']}: $Ca^*$ = {f['Ca_star']:.5f}")
-            ax.plot([f["Ca_star"]], [f[q]], "o", mfc="none", color=f"C{i}", ms=9)
+        _traced_branches(ax, folds, points, q, digits=5)
         ax.set_xlabel("Ca")
         ax.set_ylabel(name)
     # the turning point, enlarged
     ins = axs[0].inset_axes([0.1, 0.31, 0.4, 0.3])
-    for i, (_, f) in enumerate(folds.iterrows()):
-        b = points[points["resolution"] == f["resolution"]].sort_values("s")
-        ins.plot(b["Ca"], b["Lc"], styles[i % 4], marker=".", color=f"C{i}", lw=1.2)
-        ins.axvline(f["Ca_star"], color=f"C{i}", lw=0.6)
+    _traced_branches(ins, folds, points, "Lc", lines=True)
     star = folds["Ca_star"].max()
     ins.set_xlim(star - 0.008, star + 0.001)
     ins.set_ylim(3.0, points["Lc"].max() * 1.02)
@@ -893,6 +905,63 @@ def figure20(table, data=None):
     axs[0].set_title("(a) length: the branch turns back at $Ca^*$")
     axs[1].set_title("(b) tip curvature on both sides of the fold")
     fig.suptitle("Beyond the paper: the neo-Hookean branch through its fold", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def figure23(table, data=None):
+    """Beyond the paper: where the C = -0.25 branch ends (make folds-soft,
+    pseudo-arclength continuation from the dataset's Ca = 0.011 state on three
+    meshes): (a) Ca along the arclength s, with where natural continuation
+    stopped (data/branch_ends.parquet); (b) L_c against Ca near the fold, with
+    the dataset's and the natural continuation's states; (c) the tip curvature
+    C_xy along s."""
+    import pandas as pd
+
+    from .dataset import data_dir
+
+    try:
+        folds, points = load_folds(data, "skalak", -0.25)
+    except DatasetError:
+        return _no_data("no fold study of C = -0.25 in the dataset (make folds-soft)")
+    folds = folds.sort_values("order").reset_index(drop=True)
+    ends = data_dir(data) / "branch_ends.parquet"
+    E = pd.read_parquet(ends) if ends.is_file() else pd.DataFrame(columns=["branch", "kind"])
+    E = E[E["branch"] == "skalak_C-0.25"]
+    r = select_branch(table, "skalak", -0.25)
+    star = float(folds["Ca_star"].max())
+    fig, axs = plt.subplots(1, 3, figsize=(14, 4.2))
+    for i, (_, f) in enumerate(folds.iterrows()):
+        b = points[points["resolution"] == f["resolution"]].sort_values("s")
+        style = dict(ls=FOLD_STYLES[i % 4], marker=".", color=f"C{i}", lw=1.3)
+        axs[0].plot(b["s"], b["Ca"], label=f"order {f['order']}: $Ca^*$ = {f['Ca_star']:.6f}",
+                    **style)
+        axs[1].plot(b["Ca"], b["Lc"], **style)
+        axs[1].plot([f["Ca_star"]], [f["Lc"]], "o", mfc="none", color=f"C{i}", ms=9)
+        axs[2].plot(b["s"], b["C_xy"], **style)
+    for j, (_, e) in enumerate(E[E["kind"] == "end"].iterrows()):
+        axs[0].axhline(e["Ca"], color="0.5", lw=0.8, ls=("--", ":")[j % 2],
+                       label=f"natural continuation stopped ({e['resolution']})")
+    near = r[r["Ca"] > 0.94 * star]
+    axs[1].plot(near["Ca"], near["Lc"], "v", color="k", ms=6, label="dataset")
+    for j, (res, g) in enumerate(E[E["kind"] == "state"].groupby("resolution")):
+        axs[1].plot(g["Ca"], g["Lc"], "x", color="0.45", ms=6, mew=1.0 + 0.6 * j,
+                    label=f"natural continuation, {res}")
+    axs[1].set_xlim(0.95 * star, 1.003 * star)
+    axs[0].set_ylim(0.96 * star, 1.004 * star)
+    axs[2].set_yscale("symlog", linthresh=2)
+    axs[0].set_xlabel("arclength s")
+    axs[0].set_ylabel("Ca")
+    axs[1].set_xlabel("Ca")
+    axs[1].set_ylabel("$L_c$")
+    axs[2].set_xlabel("arclength s")
+    axs[2].set_ylabel(r"$\mathcal{C}_{xy}$ (tip)")
+    axs[0].legend(fontsize=7, loc="lower right")
+    axs[1].legend(fontsize=7, loc="upper left")
+    axs[0].set_title("(a) $Ca$ passes through a maximum")
+    axs[1].set_title("(b) length near the fold")
+    axs[2].set_title("(c) the tip: mesh-dependent past $Ca^*$")
+    fig.suptitle("Beyond the paper: where the C = -0.25 branch ends", fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -1025,12 +1094,12 @@ def figure22(table, data=None):
 FIGURES = {f"figure{k}": f for k, f in enumerate(
     [figure1, figure2, figure3, figure4, figure5, figure6, figure7, figure8, figure9,
      figure10, figure11, figure12, figure13, figure14, figure15, figure16, figure17,
-     figure18, figure19, figure20, figure21, figure22],
+     figure18, figure19, figure20, figure21, figure22, figure23],
     start=1)}
-PAPER_FIGURES = [f"figure{k}" for k in range(1, 12)]   # figures 12-22 are beyond the paper
+PAPER_FIGURES = [f"figure{k}" for k in range(1, 12)]   # figures 12-23 are beyond the paper
 NEEDS_STATES = {"figure3", "figure4", "figure7", "figure8", "figure13",
                 "figure17", "figure18", "figure19", "figure20", "figure21",
-                "figure22"}   # also read data/
+                "figure22", "figure23"}   # also read data/
 
 
 def make_all(out="figures", data=None, only=None) -> list[Path]:

@@ -1,5 +1,6 @@
-"""The committed fold study (data/folds.parquet, `make folds`, studies/folds.py):
-the neo-Hookean branch ends in a fold, located on several meshes."""
+"""The committed fold study (data/folds.parquet, `make folds` and `make folds-soft`,
+studies/folds.py): the neo-Hookean branch and the C = -0.25 branch end in folds,
+each located on several meshes."""
 import numpy as np
 import pytest
 
@@ -11,7 +12,15 @@ from capscale.dataset import DatasetError, data_dir, load_folds, load_table, sel
 @pytest.fixture(scope="module")
 def folds():
     try:
-        return load_folds()
+        return load_folds(law="neo-hookean")
+    except DatasetError as exc:
+        pytest.skip(str(exc))
+
+
+@pytest.fixture(scope="module")
+def soft():
+    try:
+        return load_folds(law="skalak", C=-0.25)
     except DatasetError as exc:
         pytest.skip(str(exc))
 
@@ -73,3 +82,58 @@ def test_the_decay_rate_vanishes_towards_the_fold_like_a_saddle_node(folds):
     p = approach_exponents(nh.Ca, nh.rightmost_re, star)[-4:]
     print(dict(zip(nh.Ca.iloc[-4:], np.round(p, 3), strict=True)))
     assert np.all(np.diff(p) < 0) and p[-1] < 1.0 and p[0] > p[-1] + 0.3, p
+
+
+def test_the_c_minus_025_branch_ends_in_a_fold_on_every_mesh(soft):
+    """C = -0.25 (make folds-soft): on each mesh (orders 10, 12, 14) Ca passes
+    through a maximum along the arclength, located to 1e-5 relative; the meshes
+    place it within 0.5 % of each other (measured 0.3 %: the compressed tip is
+    not converged, book/softer.md), and every Ca* lies above the dataset's last
+    state and above where natural continuation stopped on the dataset's
+    resolution (data/branch_ends.parquet): that stop was short of the fold."""
+    import pandas as pd
+
+    table, _ = soft
+    assert len(table) >= 3 and (table.folds >= 1).all() and (table.kind == "maximum").all()
+    assert (table.Ca_error / table.Ca_star <= 1e-5).all()
+    spread = (table.Ca_star.max() - table.Ca_star.min()) / table.Ca_star.mean()
+    assert spread <= 5e-3, table[["resolution", "Ca_star"]]
+    branch = select_branch(load_table(), "skalak", -0.25)
+    ends = pd.read_parquet(data_dir() / "branch_ends.parquet")
+    stop = ends[(ends.branch == "skalak_C-0.25") & (ends.kind == "end")
+                & (ends.resolution == "auto")].Ca.max()
+    assert (table.Ca_star > branch.Ca.max()).all() and (table.Ca_star > stop).all()
+
+
+def test_the_jacobian_is_nearly_singular_at_the_c_minus_025_fold(soft):
+    """The second witness: where it was computed (orders 10 and 12, dense), the
+    smallest singular value of J at the point nearest the fold is below a fifth
+    of its value at the start, Ca = 0.011 (about 4 % below Ca*)."""
+    table, _ = soft
+    w = table.dropna(subset=["witness_fold"])
+    assert len(w) >= 2
+    assert (w.witness_fold < 0.2 * w.witness_start).all(), w[["resolution", "witness_start",
+                                                              "witness_fold"]]
+
+
+def test_the_c_minus_025_lengths_at_the_fold_agree_between_meshes(soft):
+    """L_c, S_c and W_c of the point nearest the fold agree between the meshes to
+    1e-3 relative, while the tip there does not (its curvature is not compared)."""
+    table, _ = soft
+    for q in ("Lc", "Sc", "Wc"):
+        v = table[q].to_numpy()
+        assert (v.max() - v.min()) / v.mean() <= 1e-3, (q, v)
+
+
+def test_recompute_the_c_minus_025_state_nearest_the_fold(soft):
+    """The committed state nearest the fold on the dataset's mesh (order 10) is
+    steady: Newton from it on its own mesh and rule stays put (L_c to 1e-6)."""
+    table, _ = soft
+    row = table[table.order == 10].iloc[0]
+    name = f"skalak_C-0.25_{'_'.join(row.resolution.strip('()').split(', '))}.npz"
+    st = capscale.load(data_dir() / "folds" / name)
+    again = capscale.solve("skalak", -0.25, st.Ca, resolution=st.resolution, initial=st,
+                           quadrature=st.quadrature)
+    assert again.converged, again.reason
+    assert measure(again).Lc == pytest.approx(row.Lc, rel=1e-6)
+    assert st.Ca == pytest.approx(row.Ca_point)
