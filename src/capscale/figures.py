@@ -926,7 +926,8 @@ def figure23(table, data=None):
         return _no_data("no fold study of C = -0.25 in the dataset (make folds-soft)")
     folds = folds.sort_values("order").reset_index(drop=True)
     ends = data_dir(data) / "branch_ends.parquet"
-    E = pd.read_parquet(ends) if ends.is_file() else pd.DataFrame(columns=["branch", "kind"])
+    E = (pd.read_parquet(ends) if ends.is_file()
+         else pd.DataFrame(columns=["branch", "kind", "resolution", "Ca", "Lc"]))
     E = E[E["branch"] == "skalak_C-0.25"]
     r = select_branch(table, "skalak", -0.25)
     star = float(folds["Ca_star"].max())
