@@ -223,10 +223,8 @@ def test_the_hard_table_covers_every_state_of_each_branch(hard_table, dataset):
     order (two orders up) and not coarsened in tip rings."""
     coarse = hard_table[hard_table.resolution == COARSE]
     for C in HARD:
-        want = np.sort(select(dataset, "skalak", C).Ca.to_numpy())
-        have = np.sort(coarse[np.isclose(coarse.C, C)].Ca.to_numpy())
-        assert len(want) >= 8 and len(have) == len(want) and np.allclose(have, want), (
-            C, np.setdiff1d(want, have))
+        done, missing = coverage(hard_table, dataset, "skalak", C)
+        assert len(done) >= 8 and not len(missing), f"C={C:g}: no fine row at Ca {missing}"
     fine = hard_table[hard_table.resolution == "fine"].set_index(["C", "Ca"]).sort_index()
     crs = coarse.set_index(["C", "Ca"]).loc[fine.index]
     assert len(fine) == len(coarse)
